@@ -1,0 +1,1 @@
+"""Navigation functions and favoured-direction controllers (no MuJoCo here)."""

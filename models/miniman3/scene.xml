@@ -1,0 +1,37 @@
+<!--
+  The MINIMAN III-class robot on a glass plate, with lights and a top-down CCD camera
+  (Reference: the paper's experimental setup, Section V-A). Numerical settings are the defaults
+  chosen by benchmarks/convergence.py (see README.md, "Numerical convergence").
+-->
+<mujoco model="miniman3_scene">
+  <include file="miniman3.xml"/>
+
+  <!-- timestep 2 us, contact time constant 2 timesteps, elliptic cones, impratio 100 keep the
+       friction creep far below one step (README.md, "Numerical convergence"). -->
+  <option timestep="2e-6" integrator="implicitfast" cone="elliptic" impratio="100"
+          tolerance="1e-10" iterations="50" noslip_iterations="0" gravity="0 0 -9.81"/>
+
+  <visual>
+    <global offwidth="1280" offheight="960"/>
+    <headlight diffuse="0.5 0.5 0.5" ambient="0.3 0.3 0.3"/>
+    <map znear="0.001" zfar="50"/>
+    <scale framelength="0.01" framewidth="0.0005"/>
+  </visual>
+
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" width="512" height="512"
+             rgb1="0.82 0.86 0.90" rgb2="0.76 0.80 0.85"/>
+    <material name="glass" texture="grid" texrepeat="20 20" reflectance="0.05"/>
+  </asset>
+
+  <worldbody>
+    <light name="top" pos="0 0 0.5" dir="0 0 -1" directional="true"/>
+    <!-- Reference: float glass plate. Its friction is below the foot's so that the foot's value
+         (priority 1) is the one used either way. -->
+    <geom name="plate" type="plane" size="0.1 0.1 0.001" material="glass" friction="0.1 0 0"
+          solref="4e-6 1" group="3"/>
+    <!-- Estimate: CCD at 0.3 m above the plate; fovy chosen so that the image spans 0.14 m. -->
+    <camera name="top" pos="0 0 0.3" xyaxes="1 0 0 0 1 0" fovy="26.3"/>
+    <camera name="oblique" pos="0 -0.09 0.07" xyaxes="1 0 0 0 0.6 0.8" fovy="45"/>
+  </worldbody>
+</mujoco>

@@ -1,0 +1,1 @@
+"""stickslip_mj: piezoelectric stick-slip micro-robots in MuJoCo, steered by navigation functions."""

@@ -1,0 +1,1 @@
+"""Subcommands of the ``stickslip`` CLI, one module each (see :mod:`stickslip_mj.cli`)."""
