@@ -1,1 +1,80 @@
 """Navigation functions and favoured-direction controllers (no MuJoCo here)."""
+
+from controllers.kinematic import (
+    REACH_DISTANCE_M,
+    BatchResult,
+    Controller,
+    KinematicResult,
+    se2_step,
+    simulate,
+    simulate_batch,
+)
+from controllers.laws import (
+    Argmax,
+    Command,
+    FavouredController,
+    WholeSpaceController,
+    body_gradient,
+    rotation,
+)
+from controllers.navigation import KCheck, NavigationFunction, check_k, choose_k, wrap_angle
+from controllers.scenario import (
+    ControllerSettings,
+    ErrorSettings,
+    NavigationSettings,
+    Scenario,
+    SimulationSettings,
+    load_scenario,
+    scenario_from_dict,
+)
+from controllers.velocity_error import (
+    ErrorFunction,
+    ErrorModel,
+    FunctionError,
+    NoError,
+    PaperError,
+    Spread,
+    as_error_model,
+    mixing,
+)
+from controllers.world import Disc, ScenarioError, SphereWorld, random_world
+
+__all__ = [
+    "REACH_DISTANCE_M",
+    "Argmax",
+    "BatchResult",
+    "Command",
+    "Controller",
+    "ControllerSettings",
+    "Disc",
+    "ErrorFunction",
+    "ErrorModel",
+    "ErrorSettings",
+    "FavouredController",
+    "FunctionError",
+    "KCheck",
+    "KinematicResult",
+    "NavigationFunction",
+    "NavigationSettings",
+    "NoError",
+    "PaperError",
+    "Scenario",
+    "ScenarioError",
+    "SimulationSettings",
+    "SphereWorld",
+    "Spread",
+    "WholeSpaceController",
+    "as_error_model",
+    "body_gradient",
+    "check_k",
+    "choose_k",
+    "load_scenario",
+    "mixing",
+    "random_world",
+    "rotation",
+    "scenario_from_dict",
+    "se2_step",
+    "simulate",
+    "simulate_batch",
+    "wrap_angle",
+]

@@ -17,11 +17,11 @@ import trimesh
 ASSETS = pathlib.Path(__file__).resolve().parent / "assets"
 
 # Geometry, metres (see README.md for sources and estimates).
-PLATFORM_RADIUS = 11.0e-3
-PLATFORM_THICKNESS = 4.0e-3
-TUBE_LENGTH = 15.0e-3
-TUBE_OUTER_DIAMETER = 2.2e-3
-TUBE_WALL = 0.25e-3
+PLATFORM_RADIUS = 13.0e-3
+PLATFORM_THICKNESS = 6.0e-3
+TUBE_LENGTH = 12.0e-3
+TUBE_OUTER_DIAMETER = 1.5e-3
+TUBE_WALL = 0.2e-3
 LED_RADIUS = 0.6e-3
 LED_HEIGHT = 0.5e-3
 

@@ -34,4 +34,11 @@
     <camera name="top" pos="0 0 0.3" xyaxes="1 0 0 0 1 0" fovy="26.3"/>
     <camera name="oblique" pos="0 -0.09 0.07" xyaxes="1 0 0 0 0.6 0.8" fovy="45"/>
   </worldbody>
+
+  <sensor>
+    <!-- Contact force of each foot on the plate, in the contact frame (normal first). -->
+    <contact name="foot0_contact" geom1="foot0" geom2="plate" data="found force" num="1"/>
+    <contact name="foot1_contact" geom1="foot1" geom2="plate" data="found force" num="1"/>
+    <contact name="foot2_contact" geom1="foot2" geom2="plate" data="found force" num="1"/>
+  </sensor>
 </mujoco>

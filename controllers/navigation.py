@@ -1,0 +1,254 @@
+"""Rimon-Koditschek navigation function on q = [x, y, theta] and a check that k is large enough."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import optimize
+
+from controllers.world import ScenarioError, SphereWorld
+
+
+def wrap_angle(a: np.ndarray | float) -> np.ndarray:
+    """Wrap angles (rad) to ``[-pi, pi)``."""
+    return (np.asarray(a, dtype=float) + math.pi) % (2 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class NavigationFunction:
+    """phi(q) = gamma / (gamma^k + beta)^(1/k) for a sphere world, with a heading term.
+
+    Lengths are normalised by the free workspace radius ``rho = R0 - r_robot`` (so beta_0 is in
+    [0, 1] and k does not depend on the unit of length). With ``p~ = (p - c0) / rho``:
+
+    * ``beta_0 = 1 - |p~|^2``, ``beta_i = |p~ - c~_i|^2 - r~_i^2`` (radii inflated by the robot),
+      ``beta = prod_i beta_i``;
+    * ``gamma = |p~ - g~|^2 + (L_theta / rho)^2 * 2 (1 - cos(theta - theta_goal))``.
+
+    ``2 (1 - cos d) = (2 sin(d/2))^2`` equals ``wrap(d)^2`` to fourth order, is smooth and
+    2pi-periodic, so no wrapping discontinuity enters the gradient. ``L_theta`` (m) turns a heading
+    error into a length: by default the robot radius, i.e. the arc its rim sweeps.
+
+    Evaluation uses logs: ``log phi = log gamma - logaddexp(k log gamma, log beta) / k``, so no
+    power of gamma or product of betas overflows or underflows for any k >= 1. Outside the free
+    set phi is clipped to 1 and its gradient to 0.
+
+    Attributes:
+        world: The sphere world.
+        goal: Goal pose ``[x, y, theta]`` (m, m, rad), shape ``(3,)``.
+        k: Exponent, >= 1 (larger gives fewer spurious minima but a flatter function).
+        heading_length: ``L_theta`` in m; ``None`` means the robot radius (or rho/4 if that is 0).
+    """
+
+    world: SphereWorld
+    goal: np.ndarray
+    k: float
+    heading_length: float | None = None
+
+    def __post_init__(self) -> None:
+        goal = self.world.check_pose(self.goal, "robot.goal")
+        object.__setattr__(self, "goal", goal)
+        if not (math.isfinite(self.k) and self.k >= 1):
+            raise ScenarioError(f"navigation.k must be a finite number >= 1, got {self.k}")
+        if self.heading_length is None:
+            r = self.world.robot_radius
+            object.__setattr__(self, "heading_length", r if r > 0 else self.world.free_radius / 4)
+        if not (math.isfinite(self.heading_length) and self.heading_length > 0):
+            raise ScenarioError(
+                f"navigation.heading_length must be > 0 m, got {self.heading_length}"
+            )
+
+    # -- internals ---------------------------------------------------------------------------
+
+    def _terms(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        rho = self.world.free_radius
+        c0 = np.asarray(self.world.workspace.center, dtype=float)
+        p = (q[:, :2] - c0) / rho  # (n, 2)
+        g = (self.goal[:2] - c0) / rho
+        h2 = (self.heading_length / rho) ** 2
+        dth = q[:, 2] - self.goal[2]
+        dp = p - g
+        gamma = np.sum(dp**2, axis=1) + 2 * h2 * (1 - np.cos(dth))
+        dgamma = np.concatenate([2 * dp, (2 * h2 * np.sin(dth))[:, None]], axis=1)  # d/d(p~, th)
+        # beta factors (n, m+1) and their gradients wrt p~ (n, m+1, 2)
+        cs = (self.world.centers - c0) / rho
+        rs = self.world.inflated_radii / rho
+        diff = p[:, None, :] - cs[None, :, :]
+        betas = np.concatenate(
+            [(1 - np.sum(p**2, axis=1))[:, None], np.sum(diff**2, axis=2) - rs**2], axis=1
+        )
+        dbetas = np.concatenate([-2 * p[:, None, :], 2 * diff], axis=1)
+        return {"gamma": gamma, "dgamma": dgamma, "betas": betas, "dbetas": dbetas}
+
+    def _evaluate(self, q: np.ndarray, want_grad: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        t = self._terms(q)
+        k = self.k
+        free = np.all(t["betas"] > 0, axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lg = np.log(t["gamma"])  # -inf at the goal
+            lbi = np.log(np.where(t["betas"] > 0, t["betas"], 1.0))  # (n, m+1)
+            lb = lbi.sum(axis=1)
+            big_l = np.logaddexp(k * lg, lb)  # log(gamma^k + beta)
+            log_phi = np.where(free, lg - big_l / k, 0.0)
+        if not want_grad:
+            return log_phi, None
+        phi = np.exp(log_phi)
+        phi_over_gamma = np.exp(-big_l / k)
+        one_minus_s = np.exp(lb - big_l)  # beta / (gamma^k + beta)
+        # grad phi = (1-s) [phi/gamma grad gamma - phi grad(log beta) / k], and
+        # (1-s) grad(log beta) = sum_i (beta/beta_i) / (gamma^k + beta) grad beta_i.
+        w = np.exp(lb[:, None] - lbi - big_l[:, None])  # (n, m+1)
+        dbeta_term = np.einsum("ni,nij->nj", w, t["dbetas"])  # (n, 2)
+        grad = (one_minus_s * phi_over_gamma)[:, None] * t["dgamma"]
+        grad[:, :2] -= (phi / k)[:, None] * dbeta_term
+        grad[:, :2] /= self.world.free_radius  # d/dp = d/dp~ / rho
+        grad[~free] = 0.0
+        return log_phi, grad
+
+    @staticmethod
+    def _batch(q: np.ndarray) -> tuple[np.ndarray, bool]:
+        arr = np.asarray(q, dtype=float)
+        single = arr.ndim == 1
+        arr = np.atleast_2d(arr)
+        if arr.shape[-1] != 3 or arr.ndim != 2:
+            raise ValueError(f"q must have shape (3,) or (n, 3), got {np.shape(q)}")
+        return arr, single
+
+    # -- public ------------------------------------------------------------------------------
+
+    def log_value(self, q: np.ndarray) -> np.ndarray:
+        """log phi, which keeps the ordering of values where phi rounds to 1; shape ``()``/``(n,)``."""
+        arr, single = self._batch(q)
+        out, _ = self._evaluate(arr, want_grad=False)
+        return out[0] if single else out
+
+    def value(self, q: np.ndarray) -> np.ndarray:
+        """phi in [0, 1] for poses ``(3,)`` or ``(n, 3)`` (m, m, rad); 1 outside the free set."""
+        return np.exp(self.log_value(q))
+
+    def gradient(self, q: np.ndarray) -> np.ndarray:
+        """World-frame gradient ``[dphi/dx, dphi/dy, dphi/dtheta]`` (1/m, 1/m, 1/rad), same shape."""
+        arr, single = self._batch(q)
+        _, grad = self._evaluate(arr, want_grad=True)
+        return grad[0] if single else grad
+
+    def value_and_gradient(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Both phi and its gradient in one pass (see :meth:`value` and :meth:`gradient`)."""
+        arr, single = self._batch(q)
+        log_phi, grad = self._evaluate(arr, want_grad=True)
+        phi = np.exp(log_phi)
+        return (phi[0], grad[0]) if single else (phi, grad)
+
+    def with_k(self, k: float) -> NavigationFunction:
+        """The same function with another exponent."""
+        return NavigationFunction(self.world, self.goal, k, self.heading_length)
+
+
+@dataclass(frozen=True)
+class KCheck:
+    """What the search for spurious local minima of phi found.
+
+    Attributes:
+        k: The exponent checked (the last one tried, for :func:`choose_k`).
+        ok: True when no local minimum but the goal was found.
+        n_samples: Free grid points evaluated.
+        spacing_m: Grid spacing (m).
+        n_candidates: Grid points lower than their 8 neighbours, the goal's cell excluded.
+        spurious_minima: Confirmed local minima ``(x, y)`` (m) other than the goal.
+        tried: Every k tried, in order (``(k,)`` for :func:`check_k`).
+    """
+
+    k: float
+    ok: bool
+    n_samples: int
+    spacing_m: float
+    n_candidates: int
+    spurious_minima: tuple[tuple[float, float], ...]
+    tried: tuple[float, ...] = field(default=())
+
+
+def check_k(nav: NavigationFunction, *, resolution: int = 301) -> KCheck:
+    """Look for local minima of phi other than the goal on a dense grid of free space.
+
+    Every critical point has ``sin(theta - theta_goal) = 0`` because phi increases with gamma and
+    gamma with ``1 - cos``; at ``theta_goal + pi`` phi is at a maximum in theta, so no minimum is
+    there. Local minima can thus only lie in the plane ``theta = theta_goal``, which is sampled on
+    a ``resolution x resolution`` grid. A grid point below its 8 neighbours (compared in log phi,
+    which keeps its order where phi rounds to 1) is polished by L-BFGS from that point; it counts
+    as spurious only if the polish stays more than two grid cells from the goal.
+
+    Args:
+        nav: The navigation function to check.
+        resolution: Grid points per side over the free workspace's bounding square.
+
+    Returns:
+        The finding as a :class:`KCheck`.
+    """
+    world = nav.world
+    c0 = np.asarray(world.workspace.center, dtype=float)
+    rho = world.free_radius
+    xs = np.linspace(c0[0] - rho, c0[0] + rho, resolution)
+    ys = np.linspace(c0[1] - rho, c0[1] + rho, resolution)
+    h = float(xs[1] - xs[0])
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    q = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, nav.goal[2])], axis=1)
+    free = world.is_free(q[:, :2]).reshape(gx.shape)
+    lv = np.where(free.ravel(), nav.log_value(q), 0.0).reshape(gx.shape)
+    padded = np.pad(lv, 1, constant_values=0.0)
+    is_min = free.copy()
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            if dx or dy:
+                nb = padded[1 + dx : 1 + dx + resolution, 1 + dy : 1 + dy + resolution]
+                is_min &= lv < nb
+    near_goal = np.hypot(gx - nav.goal[0], gy - nav.goal[1]) <= 1.5 * h
+    cand = np.argwhere(is_min & ~near_goal)
+    spurious: list[tuple[float, float]] = []
+
+    def f(p: np.ndarray) -> tuple[float, np.ndarray]:
+        qq = np.array([p[0], p[1], nav.goal[2]])
+        lp = float(nav.log_value(qq))
+        phi, grad = nav.value_and_gradient(qq)
+        return lp, grad[:2] / max(float(phi), 1e-300)  # d log phi = grad phi / phi
+
+    for i, j in cand:
+        res = optimize.minimize(f, [xs[i], ys[j]], jac=True, method="L-BFGS-B")
+        p = res.x
+        if np.hypot(*(p - nav.goal[:2])) > 2 * h and bool(world.is_free(p)):
+            spurious.append((float(p[0]), float(p[1])))
+    return KCheck(
+        k=float(nav.k),
+        ok=not spurious,
+        n_samples=int(free.sum()),
+        spacing_m=h,
+        n_candidates=len(cand),
+        spurious_minima=tuple(spurious),
+        tried=(float(nav.k),),
+    )
+
+
+def choose_k(
+    nav: NavigationFunction, *, k_max: float = 50.0, step: float = 1.0, resolution: int = 301
+) -> tuple[NavigationFunction, KCheck]:
+    """Validate ``nav.k`` and raise it by ``step`` until :func:`check_k` passes.
+
+    Returns:
+        The navigation function with the first passing k, and the check (``tried`` lists every k).
+
+    Raises:
+        ScenarioError: No k up to ``k_max`` passes.
+    """
+    tried: list[float] = []
+    k = float(nav.k)
+    while k <= k_max:
+        result = check_k(nav.with_k(k), resolution=resolution)
+        tried.append(k)
+        if result.ok:
+            return nav.with_k(k), KCheck(**{**result.__dict__, "tried": tuple(tried)})
+        k += step
+    raise ScenarioError(
+        f"navigation.k: no k in [{nav.k}, {k_max}] removes the spurious local minima "
+        f"(last found at {list(result.spurious_minima)}); enlarge the gaps between obstacles"
+    )

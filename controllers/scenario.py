@@ -1,0 +1,235 @@
+"""Scenario files (TOML): the world, start and goal, and settings with defaults (see docs)."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from controllers.laws import Argmax, FavouredController, WholeSpaceController
+from controllers.navigation import NavigationFunction
+from controllers.velocity_error import PaperError, Spread
+from controllers.world import Disc, ScenarioError, SphereWorld
+
+
+@dataclass(frozen=True)
+class NavigationSettings:
+    """``[navigation]``: exponent k (>= 1) and heading length L_theta (m, None: robot radius)."""
+
+    k: float = 4.0
+    heading_length: float | None = None
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """``[controller]``: drive limits (m/s, m/s, rad/s), a (1/m), argmax rule, control period (s)."""
+
+    u_max: tuple[float, float, float] = (1e-2, 1e-2, 0.5)
+    a: float = 1.0
+    argmax: str = "rate"
+    dt: float = 0.01
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """``[simulation]``: duration (s) and seed of the error draws."""
+
+    t_end: float = 30.0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class ErrorSettings:
+    """``[error]``: the Section IV error model (see :class:`~controllers.PaperError`)."""
+
+    c_fav: float = 0.1
+    c_mix: float = 0.6
+    floor: float = 0.0
+    spread: str = "std"
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario.
+
+    Attributes:
+        world: The sphere world.
+        start: Start pose ``(3,)`` (m, m, rad).
+        goal: Goal pose ``(3,)`` (m, m, rad).
+        navigation: Navigation settings.
+        controller: Controller settings.
+        simulation: Simulation settings.
+        error: Error-model settings.
+        name: A label (the file stem).
+    """
+
+    world: SphereWorld
+    start: np.ndarray
+    goal: np.ndarray
+    navigation: NavigationSettings = field(default_factory=NavigationSettings)
+    controller: ControllerSettings = field(default_factory=ControllerSettings)
+    simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    error: ErrorSettings = field(default_factory=ErrorSettings)
+    name: str = "scenario"
+
+    def navigation_function(self) -> NavigationFunction:
+        """phi for this world and goal with the configured k."""
+        return NavigationFunction(
+            self.world, self.goal, self.navigation.k, self.navigation.heading_length
+        )
+
+    def make_controller(
+        self, kind: str, nav: NavigationFunction | None = None
+    ) -> FavouredController | WholeSpaceController:
+        """The law ``"favoured"`` or ``"whole-space"`` with the configured limits."""
+        nav = nav or self.navigation_function()
+        c = self.controller
+        if kind == "favoured":
+            return FavouredController(nav, np.asarray(c.u_max), c.a, Argmax(c.argmax))
+        if kind == "whole-space":
+            return WholeSpaceController(nav, np.asarray(c.u_max), c.a)
+        raise ScenarioError(f"controller must be 'favoured' or 'whole-space', got {kind!r}")
+
+    def error_model(self) -> PaperError:
+        """The Section IV error model with the configured constants."""
+        e = self.error
+        return PaperError(
+            np.asarray(self.controller.u_max), e.c_fav, e.c_mix, e.floor, Spread(e.spread)
+        )
+
+
+_TOP = {"workspace", "obstacles", "robot", "navigation", "controller", "simulation", "error"}
+
+
+def _table(data: dict[str, Any], key: str, required: bool) -> dict[str, Any]:
+    val = data.get(key)
+    if val is None:
+        if required:
+            raise ScenarioError(f"missing [{key}] table")
+        return {}
+    if not isinstance(val, dict):
+        raise ScenarioError(f"[{key}] must be a table")
+    return val
+
+
+def _number(tab: dict[str, Any], key: str, where: str) -> float:
+    if key not in tab:
+        raise ScenarioError(f"missing {where}.{key}")
+    val = tab[key]
+    if isinstance(val, bool) or not isinstance(val, int | float) or not math.isfinite(val):
+        raise ScenarioError(f"{where}.{key} must be a finite number, got {val!r}")
+    return float(val)
+
+
+def _vector(tab: dict[str, Any], key: str, where: str, n: int) -> tuple[float, ...]:
+    if key not in tab:
+        raise ScenarioError(f"missing {where}.{key}")
+    val = tab[key]
+    if (
+        not isinstance(val, list)
+        or len(val) != n
+        or any(isinstance(v, bool) or not isinstance(v, int | float) for v in val)
+        or not all(math.isfinite(v) for v in val)
+    ):
+        raise ScenarioError(f"{where}.{key} must be {n} finite numbers, got {val!r}")
+    return tuple(float(v) for v in val)
+
+
+def _settings(cls: type, tab: dict[str, Any], where: str) -> Any:
+    names = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(tab) - set(names))
+    if unknown:
+        raise ScenarioError(f"unknown key {where}.{unknown[0]} (known: {', '.join(names)})")
+    kwargs: dict[str, Any] = {}
+    for key, val in tab.items():
+        default = names[key].default
+        if isinstance(default, tuple):
+            kwargs[key] = _vector(tab, key, where, len(default))
+        elif isinstance(default, str):
+            if not isinstance(val, str):
+                raise ScenarioError(f"{where}.{key} must be a string, got {val!r}")
+            kwargs[key] = val
+        elif isinstance(default, int) and not isinstance(default, bool) and key == "seed":
+            if isinstance(val, bool) or not isinstance(val, int) or val < 0:
+                raise ScenarioError(f"{where}.{key} must be an integer >= 0, got {val!r}")
+            kwargs[key] = val
+        else:
+            kwargs[key] = _number(tab, key, where)
+    return cls(**kwargs)
+
+
+def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario") -> Scenario:
+    """Build and validate a :class:`Scenario` from parsed TOML.
+
+    Raises:
+        ScenarioError: One line naming the first missing, unknown or invalid element.
+    """
+    unknown = sorted(set(data) - _TOP)
+    if unknown:
+        raise ScenarioError(f"unknown table [{unknown[0]}] (known: {', '.join(sorted(_TOP))})")
+    ws = _table(data, "workspace", True)
+    robot = _table(data, "robot", True)
+    obstacles = data.get("obstacles", [])
+    if not isinstance(obstacles, list) or not all(isinstance(o, dict) for o in obstacles):
+        raise ScenarioError("obstacles must be an array of tables [[obstacles]]")
+    discs = tuple(
+        Disc(_vector(o, "center", f"obstacles[{i}]", 2), _number(o, "radius", f"obstacles[{i}]"))
+        for i, o in enumerate(obstacles)
+    )
+    world = SphereWorld(
+        Disc(_vector(ws, "center", "workspace", 2), _number(ws, "radius", "workspace")),
+        discs,
+        _number(robot, "radius", "robot"),
+    )
+    start = world.check_pose(_vector(robot, "start", "robot", 3), "robot.start")
+    goal = world.check_pose(_vector(robot, "goal", "robot", 3), "robot.goal")
+    scen = Scenario(
+        world=world,
+        start=start,
+        goal=goal,
+        navigation=_settings(NavigationSettings, _table(data, "navigation", False), "navigation"),
+        controller=_settings(ControllerSettings, _table(data, "controller", False), "controller"),
+        simulation=_settings(SimulationSettings, _table(data, "simulation", False), "simulation"),
+        error=_settings(ErrorSettings, _table(data, "error", False), "error"),
+        name=name,
+    )
+    if scen.controller.argmax not in {m.value for m in Argmax}:
+        raise ScenarioError(
+            f"controller.argmax must be 'rate' or 'paper', got {scen.controller.argmax!r}"
+        )
+    if scen.error.spread not in {m.value for m in Spread}:
+        raise ScenarioError(f"error.spread must be 'std' or 'variance', got {scen.error.spread!r}")
+    if not scen.controller.dt > 0:
+        raise ScenarioError(f"controller.dt must be > 0 s, got {scen.controller.dt}")
+    if not scen.simulation.t_end > 0:
+        raise ScenarioError(f"simulation.t_end must be > 0 s, got {scen.simulation.t_end}")
+    # Build the objects once so every setting is checked here, at the boundary.
+    nav = scen.navigation_function()
+    for kind in ("favoured", "whole-space"):
+        scen.make_controller(kind, nav)
+    scen.error_model()
+    return scen
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file.
+
+    Raises:
+        ScenarioError: Missing or unreadable file, bad TOML, or an invalid world or setting.
+    """
+    p = Path(path)
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise ScenarioError(f"cannot read scenario {str(p)!r}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"scenario {str(p)!r} is not UTF-8 text") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"scenario {str(p)!r} is not valid TOML: {exc}") from None
+    return scenario_from_dict(data, name=p.stem)

@@ -1,0 +1,140 @@
+"""``stickslip navigate``: steer the robot through a scenario with a navigation-function law."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from controllers import KinematicResult, Scenario, ScenarioError, load_scenario, simulate
+from stickslip_mj.errors import UserError
+
+CONTROLLERS = ("favoured", "whole-space")
+DEFAULT_OUT = Path("stickslip-out") / "navigate"
+
+
+def _run_kinematic(scenario: Scenario, controller: str, seed: int) -> KinematicResult:
+    """The paper's kinematic simulation (models 1 and 2) with the Section IV error model."""
+    nav = scenario.navigation_function()
+    return simulate(
+        scenario.world,
+        nav,
+        scenario.make_controller(controller, nav),
+        scenario.error_model(),
+        q0=scenario.start,
+        dt=scenario.controller.dt,
+        t_end=scenario.simulation.t_end,
+        seed=seed,
+    )
+
+
+# Model name -> runner(scenario, controller, seed) returning an object with the fields of
+# KinematicResult. Adding "physics" means adding one entry here.
+MODELS: dict[str, Callable[[Scenario, str, int], KinematicResult]] = {
+    "kinematic": _run_kinematic,
+}
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``navigate`` parser and set ``func=run``."""
+    p = subparsers.add_parser(
+        "navigate",
+        help="steer the robot to a goal with a navigation function",
+        description="Simulate a scenario (TOML, see docs/navigation.md) under the favoured-"
+        "direction or whole-space law; write the trajectory (.npz) and figures 5-7.",
+    )
+    p.add_argument("--model", choices=sorted(MODELS), default="kinematic")
+    p.add_argument("--controller", choices=CONTROLLERS, default="favoured")
+    p.add_argument("--scenario", required=True, type=Path, help="scenario TOML file")
+    p.add_argument("--seed", type=int, default=None, help="seed (default: the scenario's)")
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output dir ({DEFAULT_OUT})")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def _write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _write_figures(scenario: Scenario, label: str, res: KinematicResult, out: Path) -> list[Path]:
+    from stickslip_mj.plots_navigation import navigation_figures
+
+    paths = []
+    for name, fig in navigation_figures(scenario.world, {label: res}).items():
+        path = out / f"{name}_{label}.png"
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=out)
+        os.close(fd)
+        fig.savefig(tmp, dpi=120)
+        os.replace(tmp, path)
+        paths.append(path)
+    return paths
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the subcommand; bad input raises :class:`UserError`."""
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as exc:
+        raise UserError(str(exc)) from None
+    seed = scenario.simulation.seed if args.seed is None else args.seed
+    if seed < 0:
+        raise UserError(f"--seed must be >= 0, got {seed}")
+    try:
+        res = MODELS[args.model](scenario, args.controller, seed)
+    except ScenarioError as exc:
+        raise UserError(str(exc)) from None
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"cannot create --out {str(out)!r}: {exc.strerror}") from None
+    stem = f"{scenario.name}_{args.model}_{args.controller}"
+    npz = out / f"{stem}.npz"
+    _write_npz(
+        npz,
+        {
+            "t": res.t,
+            "q": res.q,
+            "u": res.u,
+            "error": res.error,
+            "direction": res.direction,
+            "distance": res.distance,
+            "clearance": res.clearance,
+            "goal": scenario.goal,
+        },
+    )
+    figs = _write_figures(scenario, f"{args.model}_{args.controller}", res, out)
+    summary: dict[str, Any] = {
+        "scenario": str(args.scenario),
+        "model": args.model,
+        "controller": args.controller,
+        **res.summary(),
+        "seed": seed,
+        "trajectory": str(npz),
+        "figures": [str(f) for f in figs],
+    }
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        t100 = summary["time_to_100um_s"]
+        print(
+            f"{args.controller} ({args.model}) on {scenario.name}: final distance "
+            f"{res.final_distance_m:.3g} m, min clearance {res.min_clearance_m * 1e3:.3g} mm, "
+            f"within 100 um at {'never' if t100 is None else f'{t100:.3g} s'}, "
+            f"{'COLLIDED' if res.collided else 'no collision'}"
+        )
+        print(f"wrote {npz} and {len(figs)} figures in {out}")
+    return 0

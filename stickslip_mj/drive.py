@@ -1,0 +1,206 @@
+"""Sawtooth drive signals: per-axis stepping and scanning waveforms, superposed onto six channels.
+
+Each favoured body axis (x, y, theta) has its own waveform generator. In **stepping** (coarse)
+mode it is a sawtooth of peak amplitude A: a slow ramp across [-A, +A] and a fast flyback whose
+duration is the swing 2A divided by the amplifier's slew rate (not a fixed fraction of the
+period). In **scanning** (fine) mode the axis level moves at a commanded rate within the stroke and
+never flies back. The phase is continuous when frequency or amplitude change between chunks, and
+the level is continuous when the mode changes.
+
+An axis waveform reaches the legs through a fixed weight per channel (``AXIS_WEIGHTS``): body x
+drives every leg's x electrodes, body y every leg's y electrodes, theta every leg along its
+tangent. A mixed request superposes the axes' waveforms on every leg, each at its own frequency,
+and the sum is clipped to the rated voltage: the rule a real multi-channel drive uses.
+
+Sign convention: the foot sticks during the slow ramp, so the body moves opposite to the tube
+tip. The ``+`` direction of an axis is the one that moves the body along +axis: its ramp falls
+(tips move towards -axis) and its flyback rises.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from stickslip_mj.errors import UserError
+from stickslip_mj.params import Amplifier, Robot
+
+
+class Axis(enum.Enum):
+    """A favoured direction of the body frame."""
+
+    X = "x"
+    Y = "y"
+    THETA = "theta"
+
+
+AXIS_ORDER = (Axis.X, Axis.Y, Axis.THETA)
+
+
+class Mode(enum.Enum):
+    """How an axis waveform moves the tubes."""
+
+    STEPPING = "stepping"
+    SCANNING = "scanning"
+
+
+@dataclass(frozen=True)
+class AxisCommand:
+    """What one axis's waveform should do until the next command.
+
+    Attributes:
+        mode: stepping (sawtooth) or scanning (no flyback).
+        frequency: sawtooth frequency, Hz (stepping).
+        amplitude: sawtooth peak voltage A, V, 0 <= A <= rated (stepping).
+        direction: +1 moves the body along +axis, -1 along -axis (stepping).
+        rate: level rate in scanning mode, V/s; positive moves the body along +axis.
+    """
+
+    mode: Mode = Mode.STEPPING
+    frequency: float = 0.0
+    amplitude: float = 0.0
+    direction: int = 1
+    rate: float = 0.0
+
+    @staticmethod
+    def stepping(frequency: float, amplitude: float, direction: int = 1) -> AxisCommand:
+        """A sawtooth command."""
+        return AxisCommand(Mode.STEPPING, float(frequency), float(amplitude), int(direction))
+
+    @staticmethod
+    def scanning(rate: float) -> AxisCommand:
+        """A scanning command: the level moves at ``rate`` V/s within the stroke."""
+        return AxisCommand(Mode.SCANNING, rate=float(rate))
+
+
+IDLE = AxisCommand()
+
+
+def axis_weights(robot: Robot) -> np.ndarray:
+    """Channel weights of each axis, (3 axes, 6 channels), channels ordered leg0_x, leg0_y, ...
+
+    x and y drive the legs' x and y electrodes; theta drives each leg along its tangent
+    (-sin a, cos a), a being the leg's angle about the platform centre.
+    """
+    w = np.zeros((3, 6))
+    for i, a in enumerate(robot.leg_angles):
+        w[0, 2 * i] = 1.0
+        w[1, 2 * i + 1] = 1.0
+        w[2, 2 * i] = -math.sin(a)
+        w[2, 2 * i + 1] = math.cos(a)
+    return w
+
+
+def validate_stepping(frequency: float, amplitude: float, *, rated_voltage: float,
+                      amplifier: Amplifier) -> None:
+    """Check one sawtooth setting.
+
+    Raises:
+        UserError: NaN or negative frequency, amplitude outside [0, rated], or a flyback that
+            would take more than the amplifier allows of the period.
+    """
+    if not math.isfinite(frequency) or frequency < 0:
+        raise UserError(f"frequency {frequency!r} Hz is not accepted; give a finite value >= 0")
+    if not math.isfinite(amplitude) or amplitude < 0 or amplitude > rated_voltage:
+        raise UserError(f"amplitude {amplitude!r} V is outside the tube's rated range "
+                        f"0..{rated_voltage:g} V")
+    share = flyback_time(amplitude, amplifier) * frequency
+    if share > amplifier.max_flyback_fraction:
+        fmax = amplifier.max_flyback_fraction / flyback_time(amplitude, amplifier)
+        raise UserError(f"frequency {frequency:g} Hz is too high for {amplitude:g} V: the "
+                        f"flyback would take {share:.0%} of the period; at this amplitude "
+                        f"use at most {fmax:.0f} Hz")
+
+
+def flyback_time(amplitude: float, amplifier: Amplifier) -> float:
+    """Flyback duration of a sawtooth of peak ``amplitude``: swing / slew rate, s."""
+    return 2.0 * amplitude / amplifier.slew_rate
+
+
+@dataclass
+class _AxisState:
+    phase: float = 0.0  # cycles, in [0, 1)
+    level: float = 0.0  # V, the axis value before weighting (signed as the ramp moves)
+    stepping: bool = False  # whether the last chunk was a sawtooth
+
+
+class Drive:
+    """Stateful six-channel waveform generator (phase and level carried across chunks).
+
+    Args:
+        robot: gives the leg angles and the rated voltage.
+        amplifier: gives the slew rate that sets the flyback.
+    """
+
+    def __init__(self, robot: Robot, amplifier: Amplifier):
+        self.robot = robot
+        self.amplifier = amplifier
+        self.weights = axis_weights(robot)
+        self.rated = robot.tube.rated_voltage
+        self._state = {a: _AxisState() for a in AXIS_ORDER}
+
+    @property
+    def levels(self) -> np.ndarray:
+        """Current axis levels (V), (3,), in AXIS_ORDER."""
+        return np.array([self._state[a].level for a in AXIS_ORDER])
+
+    def reset(self) -> None:
+        """Back to zero phase and zero level on every axis."""
+        self._state = {a: _AxisState() for a in AXIS_ORDER}
+
+    def generate(self, commands: dict[Axis, AxisCommand], nstep: int, dt: float) -> np.ndarray:
+        """Channel voltages for the next ``nstep`` steps.
+
+        Args:
+            commands: the command of each axis; a missing axis holds its level.
+            nstep: number of timesteps.
+            dt: timestep, s.
+
+        Returns:
+            Voltages, (nstep, 6), V, clipped to the rated range.
+        """
+        axis_values = np.empty((nstep, 3))
+        for k, axis in enumerate(AXIS_ORDER):
+            cmd = commands.get(axis, IDLE)
+            axis_values[:, k] = self._advance(self._state[axis], cmd, nstep, dt)
+        volts = axis_values @ self.weights
+        np.clip(volts, -self.rated, self.rated, out=volts)
+        return volts
+
+    def _advance(self, st: _AxisState, cmd: AxisCommand, nstep: int, dt: float) -> np.ndarray:
+        if cmd.mode is Mode.SCANNING or cmd.frequency == 0.0 or cmd.amplitude == 0.0:
+            rate = cmd.rate if cmd.mode is Mode.SCANNING else 0.0
+            # The level moves the tips opposite to the body: +rate (body +axis) lowers it.
+            values = st.level - rate * dt * np.arange(1, nstep + 1)
+            np.clip(values, -self.rated, self.rated, out=values)
+            st.level = float(values[-1])
+            st.stepping = False
+            return values
+        amp = cmd.amplitude
+        fly = min(flyback_time(amp, self.amplifier) * cmd.frequency,
+                  self.amplifier.max_flyback_fraction)
+        ramp = 1.0 - fly
+        if not st.stepping:
+            # Enter the sawtooth where its ramp passes the current level: no voltage jump.
+            s0 = float(np.clip(-st.level / (cmd.direction * amp), -1.0, 1.0))
+            st.phase = ramp * (s0 + 1.0) / 2.0
+            st.stepping = True
+        phase = st.phase + cmd.frequency * dt * np.arange(1, nstep + 1)
+        p = np.mod(phase, 1.0)
+        # s rises from -1 to +1 on the ramp and falls back on the flyback; the + direction uses
+        # -s (falling ramp), see the module docstring.
+        s = np.where(p < ramp, -1.0 + 2.0 * p / ramp, 1.0 - 2.0 * (p - ramp) / fly)
+        values = -cmd.direction * amp * s
+        st.phase = float(np.mod(phase[-1], 1.0))
+        st.level = float(values[-1])
+        return values
+
+
+def soft_start(t: np.ndarray, t_ramp: float) -> np.ndarray:
+    """Share of the target amplitude and frequency at times ``t`` for a linear soft start, (n,)."""
+    if t_ramp <= 0:
+        return np.ones_like(t)
+    return np.clip(t / t_ramp, 0.0, 1.0)

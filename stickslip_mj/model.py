@@ -1,0 +1,165 @@
+"""Build the MuJoCo model of a preset from ``models/miniman3`` with ``mujoco.MjSpec``."""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import pathlib
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from stickslip_mj.errors import UserError
+from stickslip_mj.params import Preset, get_preset
+
+MODEL_DIR = pathlib.Path(__file__).resolve().parent.parent / "models" / "miniman3"
+SCENE_XML = MODEL_DIR / "scene.xml"
+ROBOT_XML = MODEL_DIR / "miniman3.xml"
+
+LEGS = (0, 1, 2)
+AXES = ("x", "y")
+# Actuator and joint names in control order: leg0_x, leg0_y, leg1_x, ...
+CHANNELS = tuple(f"leg{i}_{a}" for i in LEGS for a in AXES)
+FOOT_GEOMS = tuple(f"foot{i}" for i in LEGS)
+
+
+@dataclass(frozen=True)
+class BuiltModel:
+    """A compiled model and what it was built from.
+
+    Attributes:
+        model: the compiled MjModel.
+        preset: the preset applied.
+        model_hash: sha256 over the model files (XML and meshes), hex.
+        scene: path of the scene XML.
+    """
+
+    model: mujoco.MjModel
+    preset: Preset
+    model_hash: str
+    scene: pathlib.Path
+
+    @property
+    def actuator_ids(self) -> np.ndarray:
+        """Actuator ids in CHANNELS order, (6,)."""
+        return np.array([self.model.actuator(n).id for n in CHANNELS])
+
+    def qpos_address(self, joint: str) -> int:
+        """qpos address of a joint, by name."""
+        return int(self.model.jnt_qposadr[self.model.joint(joint).id])
+
+
+def files_hash(scene: pathlib.Path = SCENE_XML) -> str:
+    """sha256 over every file of the model folder that the scene uses (XML and assets)."""
+    folder = scene.parent
+    h = hashlib.sha256()
+    paths = sorted([*folder.glob("*.xml"), *(folder / "assets").glob("*")])
+    for p in paths:
+        h.update(p.relative_to(folder).as_posix().encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()
+
+
+def load_spec(scene: pathlib.Path = SCENE_XML) -> mujoco.MjSpec:
+    """Parse the scene into an MjSpec.
+
+    Raises:
+        UserError: if the file is missing or does not parse.
+    """
+    if not scene.is_file():
+        raise UserError(f"model file {scene} does not exist")
+    try:
+        return mujoco.MjSpec.from_file(str(scene))
+    except ValueError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "parse error"
+        raise UserError(f"model file {scene} does not compile: {first}") from None
+
+
+def apply_preset(spec: mujoco.MjSpec, preset: Preset) -> None:
+    """Write the preset's parameters into the spec, by element name."""
+    robot, tube, amp, imp, num = (preset.robot, preset.robot.tube, preset.amplifier,
+                                  preset.imperfections, preset.numerics)
+    opt = spec.option
+    opt.timestep = num.timestep
+    opt.impratio = num.impratio
+    opt.noslip_iterations = num.noslip_iterations
+    opt.tolerance = num.tolerance
+    opt.iterations = num.iterations
+    opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+
+    plat = _element(spec.body, "body", "platform")
+    height = robot.foot_radius + tube.length + robot.platform_thickness / 2
+    plat.pos = [0.0, 0.0, height]
+    plat.mass = robot.platform_mass
+    plat.inertia = list(robot.platform_inertia)
+    plat.ipos = list(imp.com_offset)
+    legs = robot.leg_positions()
+    for i in LEGS:
+        _element(spec.body, "body", f"leg{i}").pos = [legs[i, 0], legs[i, 1], -robot.platform_thickness / 2]
+        _element(spec.body, "body", f"foot{i}").pos = [0.0, 0.0, -tube.length]
+        _element(spec.body, "body", f"foot{i}").mass = robot.tip_mass
+        _element(spec.geom, "geom", f"tube{i}").pos = [0.0, 0.0, -tube.length]
+        foot = _element(spec.geom, "geom", f"foot{i}")
+        foot.size = [robot.foot_radius, 0.0, 0.0]
+        foot.friction = [robot.friction * imp.friction_scale[i], 0.0, 0.0]
+        foot.solref = [num.solref_timeconst, num.solref_dampratio]
+        ang = imp.electrode_angle[i]
+        c, s = math.cos(ang), math.sin(ang)
+        for axis, direction in (("x", (c, s, 0.0)), ("y", (-s, c, 0.0))):
+            joint = _element(spec.joint, "joint", f"leg{i}_{axis}")
+            joint.axis = list(direction)
+            stiffness = np.zeros(len(joint.stiffness))
+            stiffness[0] = tube.stiffness
+            joint.stiffness = stiffness
+            damping = np.zeros(len(joint.damping))
+            damping[0] = tube.damping
+            joint.damping = damping
+            act = _element(spec.actuator, "actuator", f"leg{i}_{axis}")
+            gain = np.zeros(10)
+            gain[0] = tube.actuator_gain * imp.gain_scale[i]
+            act.gainprm = gain
+            act.ctrlrange = [-tube.rated_voltage, tube.rated_voltage]
+            act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+            dyn = np.zeros(10)
+            dyn[0] = amp.bandwidth_tau
+            act.dynprm = dyn
+    plate = _element(spec.geom, "geom", "plate")
+    plate.solref = [num.solref_timeconst, num.solref_dampratio]
+
+
+def _element(find, kind: str, name: str):
+    element = find(name)
+    if element is None:
+        raise KeyError(f"no {kind} named {name!r}")
+    return element
+
+
+def build_model(preset: Preset | str = "as-built", *, scene: pathlib.Path = SCENE_XML
+                ) -> BuiltModel:
+    """Compile the scene with a preset's parameters applied through MjSpec.
+
+    Args:
+        preset: a Preset or a preset name.
+        scene: the scene XML (default: the shipped ``models/miniman3/scene.xml``).
+
+    Returns:
+        The compiled model with its provenance.
+
+    Raises:
+        UserError: unknown preset, missing model file, or a model that does not compile.
+    """
+    if isinstance(preset, str):
+        preset = get_preset(preset)
+    spec = load_spec(scene)
+    try:
+        apply_preset(spec, preset)
+    except KeyError as exc:
+        raise UserError(f"model file {scene} lacks an element the preset sets: {exc.args[0]}"
+                        ) from None
+    try:
+        model = spec.compile()
+    except ValueError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "compile error"
+        raise UserError(f"model file {scene} does not compile: {first}") from None
+    return BuiltModel(model=model, preset=preset, model_hash=files_hash(scene), scene=scene)

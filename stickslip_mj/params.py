@@ -1,0 +1,280 @@
+"""Physical and numerical parameters of the robot, as frozen dataclasses, and the named presets.
+
+Every value here is SI (m, kg, s, N, V, rad). The derived quantities (tube stiffness, volts to
+deflection, modal tip mass, first resonance) follow from geometry and material by closed forms
+documented in ``models/miniman3/README.md``; ``tests/test_model.py`` checks that the numbers written
+in ``miniman3.xml`` are these.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from stickslip_mj.errors import UserError
+
+# Effective (modal) mass of the first bending mode of a uniform cantilever, as a fraction of its
+# mass, referred to the tip: 33/140 ~ 0.2357 (Rayleigh) to 0.2427 (exact first mode); we use the
+# exact-mode value.
+CANTILEVER_TIP_MASS_FRACTION = 0.2427
+
+
+@dataclass(frozen=True)
+class PiezoTube:
+    """A quartered-electrode piezo tube leg, clamped at the platform, ball foot at its tip.
+
+    Attributes:
+        length: free length L, m.
+        outer_diameter: D, m.
+        wall: wall thickness h, m.
+        youngs_modulus: Y (short-circuit, Y11^E), Pa.
+        density: kg/m^3.
+        d31: transverse piezoelectric coefficient (magnitude), m/V.
+        damping: viscous damping of the tip mode (tube loss and epoxy bond), N*s/m.
+        rated_voltage: largest |V| on one electrode pair, V.
+    """
+
+    length: float = 12.0e-3
+    outer_diameter: float = 1.5e-3
+    wall: float = 0.2e-3
+    youngs_modulus: float = 63.0e9
+    density: float = 7750.0
+    d31: float = 1.71e-10
+    damping: float = 1.0
+    rated_voltage: float = 150.0
+
+    @property
+    def second_moment(self) -> float:
+        """Area moment of inertia of the tube section, m^4."""
+        di = self.outer_diameter - 2 * self.wall
+        return math.pi / 64 * (self.outer_diameter**4 - di**4)
+
+    @property
+    def section_area(self) -> float:
+        """Cross-section area, m^2."""
+        di = self.outer_diameter - 2 * self.wall
+        return math.pi / 4 * (self.outer_diameter**2 - di**2)
+
+    @property
+    def stiffness(self) -> float:
+        """Tip bending stiffness of the clamped tube, 3*Y*I/L^3, N/m."""
+        return 3 * self.youngs_modulus * self.second_moment / self.length**3
+
+    @property
+    def deflection_per_volt(self) -> float:
+        """Free tip deflection per volt on one electrode pair, 2*sqrt(2)*d31*L^2/(pi*D*h), m/V."""
+        return (2 * math.sqrt(2) * self.d31 * self.length**2
+                / (math.pi * self.outer_diameter * self.wall))
+
+    @property
+    def mass(self) -> float:
+        """Mass of the tube, kg."""
+        return self.density * self.section_area * self.length
+
+    @property
+    def actuator_gain(self) -> float:
+        """Blocked force per volt, k*g, N/V."""
+        return self.stiffness * self.deflection_per_volt
+
+
+@dataclass(frozen=True)
+class Amplifier:
+    """The high-voltage amplifier driving every electrode pair.
+
+    Attributes:
+        slew_rate: largest |dV/dt|, V/s; sets the flyback duration (swing / slew_rate).
+        bandwidth_tau: first-order time constant of the amplifier into the tube's capacitance, s.
+        max_flyback_fraction: the flyback may take at most this share of a period.
+    """
+
+    slew_rate: float = 3.0e6
+    bandwidth_tau: float = 2.0e-5
+    max_flyback_fraction: float = 0.5
+
+
+@dataclass(frozen=True)
+class Robot:
+    """The platform and its three legs.
+
+    Attributes:
+        tube: the leg tube.
+        total_mass: robot mass including the tubes' tips, kg.
+        platform_radius: m (inertia of a disc of this radius and thickness).
+        platform_thickness: m.
+        leg_radius: radius of the circle of leg attachments, m.
+        leg_angles: angle of each leg position about the platform centre, rad, shape (3,).
+        foot_radius: ruby ball radius, m.
+        foot_density: kg/m^3.
+        friction: foot-on-glass sliding friction coefficient.
+    """
+
+    tube: PiezoTube = field(default_factory=PiezoTube)
+    total_mass: float = 0.030
+    platform_radius: float = 13.0e-3
+    platform_thickness: float = 6.0e-3
+    leg_radius: float = 10.0e-3
+    leg_angles: tuple[float, float, float] = (math.pi / 2, math.pi / 2 + 2 * math.pi / 3,
+                                              math.pi / 2 + 4 * math.pi / 3)
+    foot_radius: float = 0.5e-3
+    foot_density: float = 3980.0
+    friction: float = 0.15
+
+    @property
+    def tip_mass(self) -> float:
+        """Modal tip mass of one leg: tube share plus the ruby ball, kg."""
+        ball = self.foot_density * 4 / 3 * math.pi * self.foot_radius**3
+        return CANTILEVER_TIP_MASS_FRACTION * self.tube.mass + ball
+
+    @property
+    def platform_mass(self) -> float:
+        """Mass carried by the free joint, kg."""
+        return self.total_mass - 3 * self.tip_mass
+
+    @property
+    def platform_inertia(self) -> tuple[float, float, float]:
+        """Principal inertia of the platform disc, kg*m^2."""
+        m, r, t = self.platform_mass, self.platform_radius, self.platform_thickness
+        ixx = m * (3 * r**2 + t**2) / 12
+        return (ixx, ixx, m * r**2 / 2)
+
+    @property
+    def tip_resonance_hz(self) -> float:
+        """First bending resonance of a leg with the platform held, Hz."""
+        return math.sqrt(self.tube.stiffness / self.tip_mass) / (2 * math.pi)
+
+    @property
+    def body_resonance_hz(self) -> float:
+        """Translation mode of the platform on its three legs with the feet stuck, Hz."""
+        return math.sqrt(3 * self.tube.stiffness / self.total_mass) / (2 * math.pi)
+
+    @property
+    def stroke(self) -> float:
+        """Peak-to-peak free tip deflection at the rated voltage, m."""
+        return 2 * self.tube.rated_voltage * self.tube.deflection_per_volt
+
+    def leg_positions(self) -> np.ndarray:
+        """Leg attachment points in the platform frame, (3, 2), m."""
+        a = np.asarray(self.leg_angles)
+        return self.leg_radius * np.stack([np.cos(a), np.sin(a)], axis=1)
+
+
+@dataclass(frozen=True)
+class Imperfections:
+    """Per-leg deviations of a real build from the drawing.
+
+    Attributes:
+        gain_scale: piezo gain of each leg relative to nominal, shape (3,).
+        electrode_angle: rotation of each leg's electrode axes about z, rad, shape (3,).
+        friction_scale: foot friction relative to nominal, shape (3,).
+        com_offset: centre-of-mass offset of the platform, m, shape (3,).
+    """
+
+    gain_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    electrode_angle: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    friction_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @classmethod
+    def draw(cls, seed: int, spread: ImperfectionSpread | None = None) -> Imperfections:
+        """Draw one build from the spread with a seeded generator (same seed, same build)."""
+        s = spread or ImperfectionSpread()
+        rng = np.random.default_rng(seed)
+        gain = 1.0 + np.clip(rng.normal(0.0, s.gain_sigma, 3), -3 * s.gain_sigma,
+                             3 * s.gain_sigma)
+        angle = np.clip(rng.normal(0.0, s.angle_sigma, 3), -3 * s.angle_sigma, 3 * s.angle_sigma)
+        fric = 1.0 + np.clip(rng.normal(0.0, s.friction_sigma, 3), -3 * s.friction_sigma,
+                             3 * s.friction_sigma)
+        com = np.clip(rng.normal(0.0, s.com_sigma, 3), -3 * s.com_sigma, 3 * s.com_sigma)
+        com[2] = 0.0
+        return cls(tuple(gain.tolist()), tuple(angle.tolist()), tuple(fric.tolist()),
+                   tuple(com.tolist()))
+
+
+@dataclass(frozen=True)
+class ImperfectionSpread:
+    """Standard deviations of the imperfections (Estimates, see the model README).
+
+    Attributes:
+        gain_sigma: relative piezo gain spread (d31 and electrode tolerance), 1.
+        angle_sigma: electrode misalignment, rad.
+        friction_sigma: relative foot friction spread (ball finish, contamination), 1.
+        com_sigma: platform centre-of-mass offset in x and y, m.
+    """
+
+    gain_sigma: float = 0.05
+    angle_sigma: float = math.radians(1.5)
+    friction_sigma: float = 0.10
+    com_sigma: float = 0.5e-3
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """MuJoCo settings; the defaults are chosen by ``benchmarks/convergence.py``.
+
+    Attributes:
+        timestep: s.
+        solref_timeconst: contact time constant, s (clamped by MuJoCo to >= 2 timesteps).
+        solref_dampratio: contact damping ratio.
+        impratio: frictional-to-normal impedance ratio (elliptic cones).
+        noslip_iterations: post-solve no-slip iterations.
+        tolerance: constraint-solver tolerance.
+        iterations: largest number of solver iterations.
+    """
+
+    timestep: float = 2.0e-6
+    solref_timeconst: float = 4.0e-6
+    solref_dampratio: float = 1.0
+    impratio: float = 100.0
+    noslip_iterations: int = 0
+    tolerance: float = 1e-10
+    iterations: int = 50
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A named robot build with the numerical settings it is simulated with."""
+
+    name: str
+    robot: Robot = field(default_factory=Robot)
+    amplifier: Amplifier = field(default_factory=Amplifier)
+    imperfections: Imperfections = field(default_factory=Imperfections)
+    numerics: Numerics = field(default_factory=Numerics)
+    seed: int | None = None
+
+    def replace(self, **changes) -> Preset:
+        """A copy with fields replaced (dataclasses.replace)."""
+        return dataclasses.replace(self, **changes)
+
+    def with_numerics(self, **changes) -> Preset:
+        """A copy with some numerical settings replaced."""
+        return dataclasses.replace(self, numerics=dataclasses.replace(self.numerics, **changes))
+
+
+AS_BUILT_SEED = 3  # the one as-built robot we ship; any seed gives a build with Imperfections.draw
+
+
+def _presets() -> dict[str, Preset]:
+    return {
+        "nominal": Preset(name="nominal"),
+        "as-built": Preset(name="as-built", imperfections=Imperfections.draw(AS_BUILT_SEED),
+                           seed=AS_BUILT_SEED),
+    }
+
+
+PRESET_NAMES = ("nominal", "as-built")
+DEFAULT_PRESET = "as-built"
+
+
+def get_preset(name: str) -> Preset:
+    """The preset called ``name``.
+
+    Raises:
+        UserError: for an unknown name.
+    """
+    presets = _presets()
+    if name not in presets:
+        raise UserError(f"unknown preset {name!r}; accepted: {', '.join(PRESET_NAMES)}")
+    return presets[name]

@@ -1,0 +1,354 @@
+"""C-speed episode runner: chunked ``mujoco.batch`` rollouts with the warm start carried.
+
+A :class:`Runner` holds one persistent ``mujoco.batch.Batch`` of ``nsim`` simulations (one model
+for all, or one model per simulation with the same sizes, e.g. several as-built robots). Each call
+of :meth:`Runner.step` advances every simulation by a chunk of timesteps with the given channel
+voltages, entirely in C, and returns the states sampled every ``record_every`` steps. Because the
+batch is persistent, each simulation's MjData (and so its solver warm start) carries over from one
+chunk to the next: a chunked run is bit-identical to one long rollout.
+
+After each chunk the runner checks every simulation: MuJoCo stops a simulation whose warning
+counters rise, so a clock that did not advance, a non-finite state or a platform that left the
+plate are raised as :class:`~stickslip_mj.errors.SimulationError`, never returned as results.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import mujoco
+import mujoco.batch
+from mujoco import rollout as mj_rollout
+import numpy as np
+
+from stickslip_mj.drive import Axis, AxisCommand, Drive
+from stickslip_mj.errors import SimulationError, UserError
+from stickslip_mj.model import CHANNELS, FOOT_GEOMS, BuiltModel
+from stickslip_mj.trajectory import Trajectory, quat_from_yaw, yaw_from_quat
+
+SETTLE_TIME = 5e-3  # s at zero volts before an episode: the feet take their static loads
+CHUNK_TIME = 2e-3  # s of simulated time per C call (a trade of memory against call overhead)
+# A platform more than this above its resting height, or tilted more than MAX_TILT, has left the
+# regime the model describes (feet on the plate); the run is reported as diverged.
+MAX_LIFT = 1e-3
+MAX_TILT = math.radians(10.0)
+_CTRL = int(mujoco.mjtState.mjSTATE_CTRL)
+_FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """States of every simulation sampled during one chunk.
+
+    Attributes:
+        t: sample times, (nrec,), s.
+        qpos: (nsim, nrec, nq).
+        sensordata: (nsim, nrec, nsensordata), or None when contacts are not recorded.
+    """
+
+    t: np.ndarray
+    qpos: np.ndarray
+    sensordata: np.ndarray | None
+
+
+def settled_state(built: BuiltModel) -> np.ndarray:
+    """Full physics state after SETTLE_TIME at rest with zero volts, (nstate,)."""
+    m = built.model
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    nstep = int(round(SETTLE_TIME / m.opt.timestep))
+    state0 = np.empty(mujoco.mj_stateSize(m, _FULL))
+    mujoco.mj_getState(m, d, state0, _FULL)
+    states, _ = mj_rollout.rollout(m, d, state0[None], np.zeros((1, nstep, m.nu)))
+    state = states[0, -1].copy()
+    state[0] = 0.0  # the episode clock starts when the drive does
+    return state
+
+
+def place(built: BuiltModel, state: np.ndarray, pose: Sequence[float]) -> np.ndarray:
+    """The settled ``state`` moved on the plate to pose [x, y, theta] (a rigid motion)."""
+    m = built.model
+    out = state.copy()
+    qadr = 1 + int(m.jnt_qposadr[m.joint("root").id])
+    x, y, th = (float(v) for v in pose)
+    if not all(math.isfinite(v) for v in (x, y, th)):
+        raise UserError(f"start pose {list(pose)!r} is not finite")
+    rot = quat_from_yaw(th)
+    pos = out[qadr:qadr + 3].copy()
+    c, s = math.cos(th), math.sin(th)
+    out[qadr:qadr + 3] = [c * pos[0] - s * pos[1] + x, s * pos[0] + c * pos[1] + y, pos[2]]
+    q = np.empty(4)
+    mujoco.mju_mulQuat(q, rot, out[qadr + 3:qadr + 7])
+    out[qadr + 3:qadr + 7] = q
+    return out
+
+
+class Runner:
+    """A persistent batch of simulations stepped chunk by chunk in C.
+
+    Args:
+        models: one BuiltModel for every simulation, or a sequence, one per simulation (same
+            sizes: built from the shipped scene with different presets).
+        nsim: number of simulations when one model is given.
+        nthread: worker threads (0: all cores).
+        record_every: keep every k-th state.
+        contacts: record the foot contact sensors too.
+    """
+
+    def __init__(self, models: BuiltModel | Sequence[BuiltModel], *, nsim: int = 1,
+                 nthread: int = 1, record_every: int = 5, contacts: bool = False):
+        self.builts = [models] * nsim if isinstance(models, BuiltModel) else list(models)
+        self.nsim = len(self.builts)
+        if self.nsim < 1:
+            raise ValueError("a Runner needs at least one simulation")
+        self.built = self.builts[0]
+        self.model = self.built.model
+        self.dt = float(self.model.opt.timestep)
+        self.record_every = int(record_every)
+        self.contacts = bool(contacts)
+        self.batch = mujoco.batch.Batch(self.model, self.nsim, nthread=nthread, persistent=True)
+        distinct = {id(b.model) for b in self.builts}
+        if len(distinct) > 1:
+            self.batch.set_models([b.model for b in self.builts])
+        self._root = int(self.model.jnt_qposadr[self.model.joint("root").id])
+        self._legs = np.array([self.model.jnt_qposadr[self.model.joint(n).id] for n in CHANNELS])
+        self._settled = {}
+        self._rest_height = None
+        self.step_count = 0
+
+    @property
+    def time(self) -> float:
+        """Episode time, s."""
+        return self.step_count * self.dt
+
+    def reset(self, poses: np.ndarray | Sequence[float] | None = None) -> None:
+        """Every simulation at rest (settled, zero volts) at its start pose [x, y, theta].
+
+        Args:
+            poses: (3,) for all or (nsim, 3); default the origin.
+        """
+        poses = np.zeros((self.nsim, 3)) if poses is None else np.asarray(poses, float)
+        if poses.ndim == 1:
+            poses = np.tile(poses, (self.nsim, 1))
+        self.batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+        qpos, qvel, act = (self.batch.bind(n) for n in ("qpos", "qvel", "act"))
+        m = self.model
+        for i, b in enumerate(self.builts):
+            key = id(b.model)
+            if key not in self._settled:
+                self._settled[key] = settled_state(b)
+            st = place(b, self._settled[key], poses[i])
+            qpos[i] = st[1:1 + m.nq]
+            qvel[i] = st[1 + m.nq:1 + m.nq + m.nv]
+            act[i] = st[1 + m.nq + m.nv:1 + m.nq + m.nv + m.na]
+        self._rest_height = float(self._settled[id(self.builts[0].model)][1 + self._root + 2])
+        self.batch.forward()
+        self.step_count = 0
+
+    def step(self, ctrl: np.ndarray) -> Chunk:
+        """Advance every simulation by ``ctrl.shape[1]`` steps.
+
+        Args:
+            ctrl: channel voltages, (nsim, nstep, 6) or (nstep, 6) for all, V; nstep must be a
+                multiple of record_every.
+
+        Returns:
+            The sampled states.
+
+        Raises:
+            SimulationError: a MuJoCo warning, a non-finite state or a platform off the plate.
+        """
+        ctrl = np.asarray(ctrl, dtype=float)
+        if ctrl.ndim == 2:
+            ctrl = np.broadcast_to(ctrl, (self.nsim, *ctrl.shape))
+        nstep = ctrl.shape[1]
+        if nstep % self.record_every:
+            raise ValueError(f"chunk of {nstep} steps is not a multiple of record_every")
+        record = ["qpos"] + (["sensordata"] if self.contacts else [])
+        t_expected = (self.step_count + nstep) * self.dt
+        try:
+            out = self.batch.rollout(nstep, control=np.ascontiguousarray(ctrl),
+                                     control_spec=_CTRL, record=record)
+        except mujoco.batch.SimulationError as exc:
+            ids = list(getattr(exc, "ids", []))
+            msg = self.batch.error(ids[0]) if ids else str(exc)
+            raise SimulationError(f"MuJoCo error in simulation {ids[:1]}: {msg}") from None
+        self.step_count += nstep
+        k = self.record_every
+        qpos = out["qpos"][:, k - 1::k]
+        sens = out["sensordata"][:, k - 1::k] if self.contacts else None
+        self._check(qpos, t_expected)
+        t = (self.step_count - nstep + np.arange(k, nstep + 1, k)) * self.dt
+        return Chunk(t=t, qpos=qpos, sensordata=sens)
+
+    def _check(self, qpos: np.ndarray, t_expected: float) -> None:
+        times = self.batch.bind("time")
+        for i in range(self.nsim):
+            if abs(float(times[i]) - t_expected) > 0.5 * self.dt:
+                data = self.batch.get_data(i)
+                names = [mujoco.mjtWarning(j).name for j, w in enumerate(data.warning)
+                         if w.number > 0]
+                raise SimulationError(
+                    f"simulation {i} stopped at t = {float(times[i]):.6g} s with MuJoCo "
+                    f"warning(s) {', '.join(names) or 'unknown'}; no result is returned")
+        if not np.isfinite(qpos).all():
+            raise SimulationError("the state became non-finite (diverged); no result is returned")
+        z = qpos[:, :, self._root + 2]
+        lift = float(np.max(z - self._rest_height))
+        quat = qpos[:, :, self._root + 3:self._root + 7]
+        tilt = 2 * np.arccos(np.clip(np.hypot(quat[..., 0], quat[..., 3]), -1.0, 1.0))
+        if lift > MAX_LIFT or float(np.max(tilt)) > MAX_TILT:
+            raise SimulationError(f"the platform left the plate (lift {lift * 1e3:.3g} mm, "
+                                  f"tilt {math.degrees(float(np.max(tilt))):.3g} deg): the run "
+                                  f"diverged; no result is returned")
+
+    def poses(self, qpos: np.ndarray) -> np.ndarray:
+        """[x, y, theta] from sampled qpos, (..., nq) -> (..., 3) (theta wrapped)."""
+        r = self._root
+        return np.concatenate([qpos[..., r:r + 2],
+                               yaw_from_quat(qpos[..., r + 3:r + 7])[..., None]], axis=-1)
+
+    def current_poses(self) -> np.ndarray:
+        """Pose of every simulation now, (nsim, 3)."""
+        return self.poses(self.batch.bind("qpos"))
+
+
+class Recorder:
+    """Collects chunks (and the voltages that drove them) into one Trajectory per simulation."""
+
+    def __init__(self, runner: Runner, meta: dict | None = None):
+        self.runner = runner
+        self.meta = dict(meta or {})
+        self._t: list[np.ndarray] = []
+        self._q: list[np.ndarray] = []
+        self._s: list[np.ndarray] = []
+        self._v: list[np.ndarray] = []
+
+    def add(self, chunk: Chunk, ctrl: np.ndarray) -> None:
+        """Keep one chunk; ``ctrl`` is what drove it, (nsim, nstep, 6) or (nstep, 6)."""
+        k = self.runner.record_every
+        ctrl = np.asarray(ctrl)
+        if ctrl.ndim == 2:
+            ctrl = np.broadcast_to(ctrl, (self.runner.nsim, *ctrl.shape))
+        self._t.append(chunk.t)
+        self._q.append(chunk.qpos)
+        self._v.append(ctrl[:, k - 1::k])
+        if chunk.sensordata is not None:
+            self._s.append(chunk.sensordata)
+
+    def trajectories(self, initial: np.ndarray | None = None) -> list[Trajectory]:
+        """One Trajectory per simulation; ``initial`` qpos (nsim, nq) is prepended at t = 0."""
+        r = self.runner
+        t = np.concatenate(self._t)
+        q = np.concatenate(self._q, axis=1)
+        v = np.concatenate(self._v, axis=1)
+        s = np.concatenate(self._s, axis=1) if self._s else None
+        if initial is not None:
+            t = np.concatenate([[0.0], t])
+            q = np.concatenate([initial[:, None], q], axis=1)
+            v = np.concatenate([np.zeros((r.nsim, 1, v.shape[2])), v], axis=1)
+            if s is not None:
+                s = np.concatenate([s[:, :1] * 0, s], axis=1)
+        out = []
+        for i in range(r.nsim):
+            pose = r.poses(q[i])
+            pose[:, 2] = np.unwrap(pose[:, 2])
+            cf = None
+            if s is not None:
+                cf = contact_forces(r.builts[i], s[i])
+            meta = dict(self.meta, preset=r.builts[i].preset.name,
+                        model_hash=r.builts[i].model_hash, timestep=r.dt,
+                        record_every=r.record_every)
+            out.append(Trajectory(t=t.copy(), pose=pose, height=q[i, :, r._root + 2].copy(),
+                                  leg_deflection=q[i][:, r._legs].copy(), voltage=v[i].copy(),
+                                  quat=q[i, :, r._root + 3:r._root + 7].copy(),
+                                  contact_force=cf, meta=meta))
+        return out
+
+
+def contact_forces(built: BuiltModel, sensordata: np.ndarray) -> np.ndarray:
+    """Foot contact forces from the contact sensors, (n, nsensordata) -> (n, 3 feet, 3), N."""
+    m = built.model
+    out = np.zeros((sensordata.shape[0], 3, 3))
+    for i, foot in enumerate(FOOT_GEOMS):
+        s = m.sensor(f"{foot}_contact")
+        adr = int(s.adr[0])
+        out[:, i] = sensordata[:, adr + 1:adr + 4]
+    return out
+
+
+ControlFn = Callable[[int, int], np.ndarray]
+
+
+def run_open_loop(models: BuiltModel | Sequence[BuiltModel],
+                  commands: dict[Axis, AxisCommand] | Sequence[dict[Axis, AxisCommand]],
+                  duration: float, *, soft_start: float = 0.0,
+                  start: Sequence[float] = (0.0, 0.0, 0.0), nthread: int = 1,
+                  record_every: int = 5, contacts: bool = False,
+                  progress: Callable[[float], None] | None = None) -> list[Trajectory]:
+    """Drive each simulation with constant axis commands and record it.
+
+    Args:
+        models: one model (with ``commands`` a dict, or a list giving one dict per simulation) or
+            one model per simulation.
+        commands: axis commands, a dict for all or one dict per simulation.
+        duration: simulated time after the start, s.
+        soft_start: the stepping amplitude and frequency rise linearly from zero over this time,
+            s, so that the body is not asked for more than friction can give.
+        start: initial pose [x, y, theta].
+        nthread: worker threads for a batch.
+        record_every: keep every k-th state.
+        contacts: record foot contact forces.
+        progress: called with the share done after each chunk.
+
+    Returns:
+        One Trajectory per simulation.
+
+    Raises:
+        UserError: non-positive duration.
+        SimulationError: see Runner.step.
+    """
+    if not (math.isfinite(duration) and duration > 0):
+        raise UserError(f"duration {duration!r} s is not accepted; give a value > 0")
+    per_sim = [commands] if isinstance(commands, dict) else list(commands)
+    if isinstance(models, BuiltModel):
+        models = [models] * len(per_sim)
+    models = list(models)
+    if len(per_sim) == 1 and len(models) > 1:
+        per_sim = per_sim * len(models)
+    runner = Runner(models, nthread=nthread, record_every=record_every, contacts=contacts)
+    runner.reset(start)
+    drives = [Drive(b.preset.robot, b.preset.amplifier) for b in models]
+    rec = Recorder(runner, meta=dict(kind="open-loop", soft_start=soft_start))
+    initial = runner.batch.bind("qpos").copy()
+    k = record_every
+    chunk = max(k, int(round(CHUNK_TIME / runner.dt)) // k * k)
+    total = int(round(duration / runner.dt)) // k * k
+    sub = max(k, int(round(0.25e-3 / runner.dt)) // k * k)  # soft-start resolution, 0.25 ms
+    done = 0
+    while done < total:
+        n = min(chunk, total - done)
+        ctrl = np.empty((runner.nsim, n, 6))
+        for i, drive in enumerate(drives):
+            j = 0
+            while j < n:
+                m = min(sub, n - j)
+                share = min(1.0, (done + j + m) * runner.dt / soft_start) if soft_start > 0 \
+                    else 1.0
+                cmds = {a: _scaled(c, share) for a, c in per_sim[i].items()}
+                ctrl[i, j:j + m] = drive.generate(cmds, m, runner.dt)
+                j += m
+        rec.add(runner.step(ctrl), ctrl)
+        done += n
+        if progress is not None:
+            progress(done / total)
+    return rec.trajectories(initial)
+
+
+def _scaled(cmd: AxisCommand, share: float) -> AxisCommand:
+    if share >= 1.0:
+        return cmd
+    return AxisCommand(cmd.mode, cmd.frequency * share, cmd.amplitude * share, cmd.direction,
+                       cmd.rate * share)
