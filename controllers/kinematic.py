@@ -20,7 +20,7 @@ class Controller(Protocol):
     """The interface both laws offer to the simulator."""
 
     def commands(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Body velocities ``(n, 3)`` and favoured axes ``(n,)`` (-1: whole space) for ``(n, 3)``."""
+        """Body velocities ``(n, 3)`` and favoured axes ``(n,)`` (-1: whole space) for poses."""
         ...
 
 

@@ -1,10 +1,10 @@
-"""Feedback laws from a navigation function: favoured directions (eq. 5) and whole-space baseline."""
+"""Feedback laws from a navigation function: favoured directions (eq. 5) and a whole-space law."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
@@ -26,7 +26,7 @@ class Command:
     direction: int | None
 
 
-class Argmax(str, Enum):
+class Argmax(StrEnum):
     """How the favoured law picks its axis j."""
 
     RATE = "rate"
@@ -45,9 +45,29 @@ def rotation(theta: np.ndarray | float) -> np.ndarray:
     )
 
 
-def body_gradient(nav: NavigationFunction, q: np.ndarray) -> np.ndarray:
-    """g = R(theta)^T grad phi for poses ``(n, 3)``; shape ``(n, 3)`` (1/m, 1/m, 1/rad)."""
-    grad = nav.gradient(q)
+class Shaping(StrEnum):
+    """Which potential the laws descend (both have the same critical points and goal Hessian)."""
+
+    NONE = "none"
+    """phi itself, as in the paper."""
+    LOG = "log"
+    """psi = -log(1 - phi): grad phi / (1 - phi), which undoes phi's flatness far from the goal."""
+
+
+def body_gradient(
+    nav: NavigationFunction, q: np.ndarray, shaping: Shaping | str = Shaping.NONE
+) -> np.ndarray:
+    """Body-frame gradient g = R(theta)^T grad V, shape ``(n, 3)`` (1/m, 1/m, 1/rad).
+
+    ``V`` is phi, or ``-log(1 - phi)`` with ``Shaping.LOG`` (0 outside the free set).
+    """
+    if Shaping(shaping) is Shaping.LOG:
+        grad = nav.gradient(q)
+        one_minus = -np.expm1(nav.log_value(q))
+        ok = np.broadcast_to((one_minus > 0)[:, None], grad.shape)
+        grad = np.divide(grad, one_minus[:, None], out=np.zeros_like(grad), where=ok)
+    else:
+        grad = nav.gradient(q)
     c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
     return np.stack(
         [c * grad[:, 0] + s * grad[:, 1], -s * grad[:, 0] + c * grad[:, 1], grad[:, 2]], axis=1
@@ -63,6 +83,33 @@ def _check_limits(u_max: object, a: float) -> np.ndarray:
     return arr
 
 
+def _axis_scale(nav: NavigationFunction, argmax: Argmax) -> np.ndarray:
+    if argmax is Argmax.PAPER:
+        return np.ones(3)
+    return np.array([1.0, 1.0, nav.heading_length])
+
+
+def a_for_period(
+    nav: NavigationFunction,
+    u_max: np.ndarray,
+    dt: float,
+    *,
+    target: float = 1.0,
+    argmax: Argmax | str = Argmax.RATE,
+) -> float:
+    """The smallest ``a`` (1/m) for which the sampled law does not overshoot at the goal.
+
+    Near the goal both laws are linear, ``u_i = -(u_i^max / a_i) H_ii dq_i`` with ``H`` the
+    Hessian of phi there (:meth:`NavigationFunction.goal_hessian`), so each axis decays at rate
+    ``lambda_i = u_i^max H_ii / a_i``. Held over a period ``dt`` the error is multiplied by
+    ``1 - lambda_i dt`` per step: stable if ``lambda_i dt < 2``, monotone if ``<= 1``. This returns
+    the ``a`` giving ``max_i lambda_i dt = target``.
+    """
+    scale = _axis_scale(nav, Argmax(argmax))
+    rates = np.asarray(u_max, dtype=float) * nav.goal_hessian() / scale  # lambda_i * a
+    return float(rates.max() * dt / target)
+
+
 @dataclass(frozen=True)
 class FavouredController:
     """Proposition 1: move along one body axis at a time, the one chosen by ``argmax``.
@@ -76,28 +123,33 @@ class FavouredController:
         u_max: Drive limits ``[u_x, u_y, u_theta]`` (m/s, m/s, rad/s), shape ``(3,)``.
         a: Saturation constant of eq. (5) in 1/m (> 0); below ``|g| ~ a`` the law is linear.
         argmax: Axis selection rule.
+        shaping: Potential descended (phi, or -log(1 - phi)).
     """
 
     nav: NavigationFunction
     u_max: np.ndarray
     a: float = 1.0
     argmax: Argmax = Argmax.RATE
+    shaping: Shaping = Shaping.NONE
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "u_max", _check_limits(self.u_max, self.a))
         object.__setattr__(self, "argmax", Argmax(self.argmax))
+        object.__setattr__(self, "shaping", Shaping(self.shaping))
 
     @property
     def a_vec(self) -> np.ndarray:
         """Per-axis saturation constants ``(3,)`` (1/m, 1/m, 1/rad)."""
-        if self.argmax is Argmax.PAPER:
-            return np.full(3, self.a)
-        return np.array([self.a, self.a, self.a * self.nav.heading_length])
+        return self.a * _axis_scale(self.nav, self.argmax)
+
+    def goal_rates(self) -> np.ndarray:
+        """Linear decay rates ``lambda_i`` (1/s) of each axis near the goal, shape ``(3,)``."""
+        return self.u_max * self.nav.goal_hessian() / self.a_vec
 
     def commands(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Vectorised law for poses ``(n, 3)``: body velocities ``(n, 3)`` and axes ``(n,)``."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
-        g = body_gradient(self.nav, q)
+        g = body_gradient(self.nav, q, self.shaping)
         score = np.abs(g) * (self.u_max if self.argmax is Argmax.RATE else 1.0)
         j = np.argmax(score, axis=1)
         rows = np.arange(len(q))
@@ -125,24 +177,31 @@ class WholeSpaceController:
         nav: The navigation function.
         u_max: Drive limits ``(3,)`` (m/s, m/s, rad/s).
         a: Gain constant in 1/m (> 0).
+        shaping: Potential descended (phi, or -log(1 - phi)).
     """
 
     nav: NavigationFunction
     u_max: np.ndarray
     a: float = 1.0
+    shaping: Shaping = Shaping.NONE
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "u_max", _check_limits(self.u_max, self.a))
+        object.__setattr__(self, "shaping", Shaping(self.shaping))
 
     @property
     def gain(self) -> np.ndarray:
         """``G`` of the law, shape ``(3,)`` (m^2/s, m^2/s, rad^2/s)."""
-        return self.u_max / np.array([self.a, self.a, self.a * self.nav.heading_length])
+        return self.u_max / (self.a * _axis_scale(self.nav, Argmax.RATE))
+
+    def goal_rates(self) -> np.ndarray:
+        """Linear decay rates ``lambda_i`` (1/s) of each axis near the goal, shape ``(3,)``."""
+        return self.gain * self.nav.goal_hessian()
 
     def commands(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Vectorised law for poses ``(n, 3)``: velocities ``(n, 3)`` and ``-1`` axes ``(n,)``."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
-        u = -self.gain * body_gradient(self.nav, q)
+        u = -self.gain * body_gradient(self.nav, q, self.shaping)
         over = np.max(np.abs(u) / self.u_max, axis=1)  # > 1 where a limit is exceeded
         u /= np.maximum(1.0, over)[:, None]
         return u, np.full(len(q), -1)

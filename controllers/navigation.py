@@ -119,17 +119,17 @@ class NavigationFunction:
     # -- public ------------------------------------------------------------------------------
 
     def log_value(self, q: np.ndarray) -> np.ndarray:
-        """log phi, which keeps the ordering of values where phi rounds to 1; shape ``()``/``(n,)``."""
+        """Log of phi (keeps the order of values where phi rounds to 1); ``()`` or ``(n,)``."""
         arr, single = self._batch(q)
         out, _ = self._evaluate(arr, want_grad=False)
         return out[0] if single else out
 
     def value(self, q: np.ndarray) -> np.ndarray:
-        """phi in [0, 1] for poses ``(3,)`` or ``(n, 3)`` (m, m, rad); 1 outside the free set."""
+        """Phi in [0, 1] at poses ``(3,)`` or ``(n, 3)`` (m, m, rad); 1 outside the free set."""
         return np.exp(self.log_value(q))
 
     def gradient(self, q: np.ndarray) -> np.ndarray:
-        """World-frame gradient ``[dphi/dx, dphi/dy, dphi/dtheta]`` (1/m, 1/m, 1/rad), same shape."""
+        """World-frame gradient ``[dphi/dx, dphi/dy, dphi/dtheta]`` (1/m, 1/m, 1/rad)."""
         arr, single = self._batch(q)
         _, grad = self._evaluate(arr, want_grad=True)
         return grad[0] if single else grad
@@ -140,6 +140,17 @@ class NavigationFunction:
         log_phi, grad = self._evaluate(arr, want_grad=True)
         phi = np.exp(log_phi)
         return (phi[0], grad[0]) if single else (phi, grad)
+
+    def goal_hessian(self) -> np.ndarray:
+        """Diagonal of the Hessian of phi at the goal ``(3,)`` (1/m^2, 1/m^2, 1/rad^2).
+
+        Near the goal ``phi = gamma * beta_g^(-1/k) + O(|dq|^4)`` and gamma has no gradient there,
+        so the Hessian is ``beta_g^(-1/k) * diag(2/rho^2, 2/rho^2, 2 (L_theta/rho)^2)`` exactly.
+        """
+        t = self._terms(self.goal[None, :])
+        beta_g = float(np.prod(t["betas"][0]))
+        rho = self.world.free_radius
+        return 2 * beta_g ** (-1 / self.k) * np.array([1, 1, self.heading_length**2]) / rho**2
 
     def with_k(self, k: float) -> NavigationFunction:
         """The same function with another exponent."""

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from controllers.laws import Argmax, FavouredController, WholeSpaceController
+from controllers.laws import Argmax, FavouredController, Shaping, WholeSpaceController
 from controllers.navigation import NavigationFunction
 from controllers.velocity_error import PaperError, Spread
 from controllers.world import Disc, ScenarioError, SphereWorld
@@ -26,11 +26,12 @@ class NavigationSettings:
 
 @dataclass(frozen=True)
 class ControllerSettings:
-    """``[controller]``: drive limits (m/s, m/s, rad/s), a (1/m), argmax rule, control period (s)."""
+    """``[controller]``: limits (m/s, m/s, rad/s), a (1/m), argmax, shaping, control period (s)."""
 
     u_max: tuple[float, float, float] = (1e-2, 1e-2, 0.5)
     a: float = 1.0
     argmax: str = "rate"
+    shaping: str = "none"
     dt: float = 0.01
 
 
@@ -77,7 +78,7 @@ class Scenario:
     name: str = "scenario"
 
     def navigation_function(self) -> NavigationFunction:
-        """phi for this world and goal with the configured k."""
+        """The navigation function for this world and goal with the configured k."""
         return NavigationFunction(
             self.world, self.goal, self.navigation.k, self.navigation.heading_length
         )
@@ -89,9 +90,11 @@ class Scenario:
         nav = nav or self.navigation_function()
         c = self.controller
         if kind == "favoured":
-            return FavouredController(nav, np.asarray(c.u_max), c.a, Argmax(c.argmax))
+            return FavouredController(
+                nav, np.asarray(c.u_max), c.a, Argmax(c.argmax), Shaping(c.shaping)
+            )
         if kind == "whole-space":
-            return WholeSpaceController(nav, np.asarray(c.u_max), c.a)
+            return WholeSpaceController(nav, np.asarray(c.u_max), c.a, Shaping(c.shaping))
         raise ScenarioError(f"controller must be 'favoured' or 'whole-space', got {kind!r}")
 
     def error_model(self) -> PaperError:
@@ -200,6 +203,10 @@ def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario") -> Scena
     if scen.controller.argmax not in {m.value for m in Argmax}:
         raise ScenarioError(
             f"controller.argmax must be 'rate' or 'paper', got {scen.controller.argmax!r}"
+        )
+    if scen.controller.shaping not in {m.value for m in Shaping}:
+        raise ScenarioError(
+            f"controller.shaping must be 'none' or 'log', got {scen.controller.shaping!r}"
         )
     if scen.error.spread not in {m.value for m in Spread}:
         raise ScenarioError(f"error.spread must be 'std' or 'variance', got {scen.error.spread!r}")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -18,7 +18,7 @@ class ErrorModel(Protocol):
     """Anything that draws body-frame velocity errors for requested body velocities."""
 
     def sample(self, u: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Errors ``(n, 3)`` (m/s, m/s, rad/s) for requested velocities ``u`` of shape ``(n, 3)``."""
+        """Errors ``(n, 3)`` (m/s, m/s, rad/s) for requested body velocities ``u`` ``(n, 3)``."""
         ...
 
 
@@ -65,7 +65,7 @@ def mixing(u_scaled: np.ndarray) -> np.ndarray:
     return np.clip(m, 0.0, 1.0)
 
 
-class Spread(str, Enum):
+class Spread(StrEnum):
     """How the paper's "variance equal to one third of the mean" is read."""
 
     STD = "std"
