@@ -13,7 +13,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from stickslip_mj.errors import UserError
+from stickslip_mj.errors import SimulationError, UserError
 
 # Subcommand modules, in the order `stickslip --help` lists them.
 COMMANDS = (
@@ -26,9 +26,16 @@ COMMANDS = (
 )
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line on stderr and exit status 2."""
+
+    def error(self, message: str):  # noqa: D102 - argparse API
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every available subcommand registered."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="stickslip",
         description="Simulate and steer piezoelectric stick-slip micro-robots in MuJoCo.",
     )
@@ -54,6 +61,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UserError as exc:
         print(f"stickslip {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except SimulationError as exc:
+        print(f"stickslip {args.command}: simulation failed: {exc}", file=sys.stderr)
+        return 3
     except KeyboardInterrupt:
         print(f"stickslip {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -7,10 +7,12 @@ period). In **scanning** (fine) mode the axis level moves at a commanded rate wi
 never flies back. The phase is continuous when frequency or amplitude change between chunks, and
 the level is continuous when the mode changes.
 
-An axis waveform reaches the legs through a fixed weight per channel (``AXIS_WEIGHTS``): body x
-drives every leg's x electrodes, body y every leg's y electrodes, theta every leg along its
-tangent. A mixed request superposes the axes' waveforms on every leg, each at its own frequency,
-and the sum is clipped to the rated voltage: the rule a real multi-channel drive uses.
+An axis waveform reaches the legs through a fixed weight per channel (:func:`axis_weights`). The
+three tubes are identical parts mounted symmetrically, so each has a radial and a tangential
+electrode pair: body x and body y drive every leg through both pairs, with the cosine and sine of
+the leg's angle, and theta drives every leg's tangential pair alone. A mixed request superposes
+the axes' waveforms on every electrode, each at its own frequency, and the sum is clipped to the
+rated voltage: the rule a real multi-channel drive uses.
 
 Sign convention: the foot sticks during the slow ramp, so the body moves opposite to the tube
 tip. The ``+`` direction of an axis is the one that moves the body along +axis: its ramp falls
@@ -80,17 +82,17 @@ IDLE = AxisCommand()
 
 
 def axis_weights(robot: Robot) -> np.ndarray:
-    """Channel weights of each axis, (3 axes, 6 channels), channels ordered leg0_x, leg0_y, ...
+    """Channel weights of each axis, (3 axes, 6 channels), channels leg0_radial, leg0_tangential, ...
 
-    x and y drive the legs' x and y electrodes; theta drives each leg along its tangent
-    (-sin a, cos a), a being the leg's angle about the platform centre.
+    A leg at angle a about the platform centre has radial axis (cos a, sin a) and tangential axis
+    (-sin a, cos a). Body x is (cos a, -sin a) in those axes, body y (sin a, cos a), and a
+    rotation about the centre moves every foot along its tangent: (0, 1).
     """
     w = np.zeros((3, 6))
     for i, a in enumerate(robot.leg_angles):
-        w[0, 2 * i] = 1.0
-        w[1, 2 * i + 1] = 1.0
-        w[2, 2 * i] = -math.sin(a)
-        w[2, 2 * i + 1] = math.cos(a)
+        w[0, 2 * i:2 * i + 2] = (math.cos(a), -math.sin(a))
+        w[1, 2 * i:2 * i + 2] = (math.sin(a), math.cos(a))
+        w[2, 2 * i:2 * i + 2] = (0.0, 1.0)
     return w
 
 

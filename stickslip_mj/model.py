@@ -18,8 +18,8 @@ SCENE_XML = MODEL_DIR / "scene.xml"
 ROBOT_XML = MODEL_DIR / "miniman3.xml"
 
 LEGS = (0, 1, 2)
-AXES = ("x", "y")
-# Actuator and joint names in control order: leg0_x, leg0_y, leg1_x, ...
+AXES = ("radial", "tangential")
+# Actuator and joint names in control order: leg0_radial, leg0_tangential, leg1_radial, ...
 CHANNELS = tuple(f"leg{i}_{a}" for i in LEGS for a in AXES)
 FOOT_GEOMS = tuple(f"foot{i}" for i in LEGS)
 
@@ -104,9 +104,10 @@ def apply_preset(spec: mujoco.MjSpec, preset: Preset) -> None:
         foot.size = [robot.foot_radius, 0.0, 0.0]
         foot.friction = [robot.friction * imp.friction_scale[i], 0.0, 0.0]
         foot.solref = [num.solref_timeconst, num.solref_dampratio]
-        ang = imp.electrode_angle[i]
+        # Electrode axes: radial and tangential at the leg's angle, turned by the misalignment.
+        ang = robot.leg_angles[i] + imp.electrode_angle[i]
         c, s = math.cos(ang), math.sin(ang)
-        for axis, direction in (("x", (c, s, 0.0)), ("y", (-s, c, 0.0))):
+        for axis, direction in (("radial", (c, s, 0.0)), ("tangential", (-s, c, 0.0))):
             joint = _element(spec.joint, "joint", f"leg{i}_{axis}")
             joint.axis = list(direction)
             stiffness = np.zeros(len(joint.stiffness))

@@ -224,8 +224,8 @@ class Numerics:
         iterations: largest number of solver iterations.
     """
 
-    timestep: float = 2.0e-6
-    solref_timeconst: float = 4.0e-6
+    timestep: float = 1.0e-6
+    solref_timeconst: float = 2.0e-6
     solref_dampratio: float = 1.0
     impratio: float = 100.0
     noslip_iterations: int = 0

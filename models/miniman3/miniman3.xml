@@ -2,8 +2,9 @@
   MINIMAN III-class piezoelectric stick-slip micro-robot: the robot alone (scene.xml adds the
   glass plate, lights and cameras).
 
-  A brass platform stands on three quartered-electrode PZT tube legs with ruby ball feet. Each
-  tube tip bends in two axes (body x and body y). A tube is modelled by its first bending mode: the
+  A brass platform stands on three quartered-electrode PZT tube legs with ruby ball feet. The three
+  tubes are identical parts mounted symmetrically, so each tube's two electrode pairs bend its tip
+  radially and tangentially with respect to the platform centre. A tube is modelled by its first bending mode: the
   foot is the modal tip mass on two slide joints whose stiffness is the cantilever stiffness
   3*Y*I/L^3, and each electrode pair is a force actuator of gain k*g (N/V), with g the free tip
   deflection per volt, so that a held voltage V deflects the free tip by g*V. The amplifier's
@@ -33,9 +34,9 @@
       </default>
       <default class="collision">
         <!-- Priority 1: the foot's friction and solref are the ones used against the plate.
-             solref time constant 4 us = 2 timesteps, critically damped (README, "Numerical
+             solref time constant 2 us = 2 timesteps, critically damped (README, "Numerical
              convergence"). -->
-        <geom group="3" condim="3" priority="1" solref="4e-6 1"/>
+        <geom group="3" condim="3" priority="1" solref="2e-6 1"/>
         <default class="foot">
           <!-- Reference: ruby ball, 1 mm diameter (standard precision ball).
                Estimate: ruby (Al2O3) on float glass, dry: mu = 0.15 (sapphire-on-glass
@@ -94,8 +95,8 @@
           <!-- Estimate: modal tip mass = 0.2427 * tube mass (75.96 mg) + ruby ball (2.08 mg)
                = 20.52 mg; the rotary inertia of the tip is negligible. -->
           <inertial pos="0 0 0" mass="2.05203e-5" diaginertia="1e-12 1e-12 1e-12"/>
-          <joint name="leg0_x" class="tube" axis="1 0 0"/>
-          <joint name="leg0_y" class="tube" axis="0 1 0"/>
+          <joint name="leg0_radial" class="tube" axis="0 1 0"/>
+          <joint name="leg0_tangential" class="tube" axis="-1 0 0"/>
           <geom name="foot0" class="foot"/>
         </body>
       </body>
@@ -103,8 +104,8 @@
         <geom name="tube1" class="visual" mesh="tube" material="pzt" pos="0 0 -0.012"/>
         <body name="foot1" pos="0 0 -0.012">
           <inertial pos="0 0 0" mass="2.05203e-5" diaginertia="1e-12 1e-12 1e-12"/>
-          <joint name="leg1_x" class="tube" axis="1 0 0"/>
-          <joint name="leg1_y" class="tube" axis="0 1 0"/>
+          <joint name="leg1_radial" class="tube" axis="-0.866025 -0.5 0"/>
+          <joint name="leg1_tangential" class="tube" axis="0.5 -0.866025 0"/>
           <geom name="foot1" class="foot"/>
         </body>
       </body>
@@ -112,8 +113,8 @@
         <geom name="tube2" class="visual" mesh="tube" material="pzt" pos="0 0 -0.012"/>
         <body name="foot2" pos="0 0 -0.012">
           <inertial pos="0 0 0" mass="2.05203e-5" diaginertia="1e-12 1e-12 1e-12"/>
-          <joint name="leg2_x" class="tube" axis="1 0 0"/>
-          <joint name="leg2_y" class="tube" axis="0 1 0"/>
+          <joint name="leg2_radial" class="tube" axis="0.866025 -0.5 0"/>
+          <joint name="leg2_tangential" class="tube" axis="0.5 0.866025 0"/>
           <geom name="foot2" class="foot"/>
         </body>
       </body>
@@ -121,22 +122,22 @@
   </worldbody>
 
   <actuator>
-    <general name="leg0_x" class="piezo" joint="leg0_x"/>
-    <general name="leg0_y" class="piezo" joint="leg0_y"/>
-    <general name="leg1_x" class="piezo" joint="leg1_x"/>
-    <general name="leg1_y" class="piezo" joint="leg1_y"/>
-    <general name="leg2_x" class="piezo" joint="leg2_x"/>
-    <general name="leg2_y" class="piezo" joint="leg2_y"/>
+    <general name="leg0_radial" class="piezo" joint="leg0_radial"/>
+    <general name="leg0_tangential" class="piezo" joint="leg0_tangential"/>
+    <general name="leg1_radial" class="piezo" joint="leg1_radial"/>
+    <general name="leg1_tangential" class="piezo" joint="leg1_tangential"/>
+    <general name="leg2_radial" class="piezo" joint="leg2_radial"/>
+    <general name="leg2_tangential" class="piezo" joint="leg2_tangential"/>
   </actuator>
 
   <sensor>
     <framepos name="platform_pos" objtype="site" objname="platform_center"/>
     <framequat name="platform_quat" objtype="site" objname="platform_center"/>
-    <jointpos name="leg0_x_pos" joint="leg0_x"/>
-    <jointpos name="leg0_y_pos" joint="leg0_y"/>
-    <jointpos name="leg1_x_pos" joint="leg1_x"/>
-    <jointpos name="leg1_y_pos" joint="leg1_y"/>
-    <jointpos name="leg2_x_pos" joint="leg2_x"/>
-    <jointpos name="leg2_y_pos" joint="leg2_y"/>
+    <jointpos name="leg0_radial_pos" joint="leg0_radial"/>
+    <jointpos name="leg0_tangential_pos" joint="leg0_tangential"/>
+    <jointpos name="leg1_radial_pos" joint="leg1_radial"/>
+    <jointpos name="leg1_tangential_pos" joint="leg1_tangential"/>
+    <jointpos name="leg2_radial_pos" joint="leg2_radial"/>
+    <jointpos name="leg2_tangential_pos" joint="leg2_tangential"/>
   </sensor>
 </mujoco>

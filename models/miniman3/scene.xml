@@ -6,9 +6,9 @@
 <mujoco model="miniman3_scene">
   <include file="miniman3.xml"/>
 
-  <!-- timestep 2 us, contact time constant 2 timesteps, elliptic cones, impratio 100 keep the
+  <!-- timestep 1 us, contact time constant 2 timesteps, elliptic cones, impratio 100 keep the
        friction creep far below one step (README.md, "Numerical convergence"). -->
-  <option timestep="2e-6" integrator="implicitfast" cone="elliptic" impratio="100"
+  <option timestep="1e-6" integrator="implicitfast" cone="elliptic" impratio="100"
           tolerance="1e-10" iterations="50" noslip_iterations="0" gravity="0 0 -9.81"/>
 
   <visual>
@@ -29,7 +29,7 @@
     <!-- Reference: float glass plate. Its friction is below the foot's so that the foot's value
          (priority 1) is the one used either way. -->
     <geom name="plate" type="plane" size="0.1 0.1 0.001" material="glass" friction="0.1 0 0"
-          solref="4e-6 1" group="3"/>
+          solref="2e-6 1" group="3"/>
     <!-- Estimate: CCD at 0.3 m above the plate; fovy chosen so that the image spans 0.14 m. -->
     <camera name="top" pos="0 0 0.3" xyaxes="1 0 0 0 1 0" fovy="26.3"/>
     <camera name="oblique" pos="0 -0.09 0.07" xyaxes="1 0 0 0 0.6 0.8" fovy="45"/>

@@ -1,0 +1,95 @@
+"""``stickslip drive``: open-loop drive along one favoured axis; prints the mean motion."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+from stickslip_mj.drive import AXIS_ORDER, Axis, AxisCommand, validate_stepping
+from stickslip_mj.errors import UserError
+from stickslip_mj.laws import SOFT_START
+from stickslip_mj.model import build_model
+from stickslip_mj.params import DEFAULT_PRESET, PRESET_NAMES
+from stickslip_mj.progress import Progress
+from stickslip_mj.sim import run_open_loop
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``drive`` subcommand."""
+    p = sub.add_parser("drive", help="open-loop drive along one axis",
+                       description="Drive the robot open-loop with a sawtooth on one favoured "
+                                   "axis and print the mean body velocity and step per cycle "
+                                   "(measured after the soft start).")
+    p.add_argument("--axis", required=True, choices=[a.value for a in Axis])
+    p.add_argument("--direction", default="+", choices=["+", "-"])
+    p.add_argument("--frequency", required=True, type=float, metavar="HZ")
+    p.add_argument("--amplitude", required=True, type=float, metavar="VOLTS",
+                   help="sawtooth peak voltage (rated: 150 V)")
+    p.add_argument("--duration", required=True, type=float, metavar="S",
+                   help="simulated time measured after the soft start")
+    p.add_argument("--soft-start", type=float, default=SOFT_START, metavar="S",
+                   help=f"amplitude and frequency ramp before the measurement (default "
+                        f"{SOFT_START} s)")
+    p.add_argument("--preset", default=DEFAULT_PRESET, choices=PRESET_NAMES)
+    p.add_argument("--contacts", action="store_true", help="record foot contact forces")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", metavar="FILE.npz", help="save the trajectory")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the drive and print its summary."""
+    built = build_model(args.preset)
+    robot = built.preset.robot
+    validate_stepping(args.frequency, args.amplitude, rated_voltage=robot.tube.rated_voltage,
+                      amplifier=built.preset.amplifier)
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        raise UserError(f"duration {args.duration!r} s is not accepted; give a value > 0")
+    if not (math.isfinite(args.soft_start) and args.soft_start >= 0):
+        raise UserError(f"soft start {args.soft_start!r} s is not accepted; give a value >= 0")
+    if args.out and not args.out.endswith(".npz"):
+        raise UserError(f"--out {args.out!r}: give a file name ending in .npz")
+    axis = Axis(args.axis)
+    direction = 1 if args.direction == "+" else -1
+    cmd = {axis: AxisCommand.stepping(args.frequency, args.amplitude, direction)}
+    with Progress("drive", enabled=not args.json) as progress:
+        (traj,) = run_open_loop(built, cmd, args.soft_start + args.duration,
+                                soft_start=args.soft_start, contacts=args.contacts,
+                                progress=progress)
+    traj = type(traj)(**{**traj.__dict__, "meta": dict(
+        traj.meta, axis=axis.value, direction=direction, frequency=args.frequency,
+        amplitude=args.amplitude)})
+    window = traj.window(args.soft_start, None)
+    vb = window.mean_velocity_body()
+    vw = window.mean_velocity_world()
+    k = AXIS_ORDER.index(axis)
+    f = args.frequency
+    step = vb[k] / f if f > 0 else 0.0
+    step_m = step * robot.leg_radius if axis is Axis.THETA else step
+    if args.out:
+        traj.save(args.out)
+    summary = dict(
+        axis=axis.value, direction=args.direction, frequency_hz=f, amplitude_v=args.amplitude,
+        preset=args.preset, duration_s=args.duration, soft_start_s=args.soft_start,
+        velocity_world=[float(v) for v in vw], velocity_body=[float(v) for v in vb],
+        step_per_cycle_m=float(step_m),
+        step_per_cycle_rad=float(step) if axis is Axis.THETA else None,
+        max_lift_m=float(traj.height.max() - traj.height[0]),
+        trajectory=args.out,
+    )
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        unit = "rad" if axis is Axis.THETA else "m"
+        print(f"preset {args.preset}: {axis.value}{args.direction} at {f:g} Hz, "
+              f"{args.amplitude:g} V, {args.duration:g} s after a {args.soft_start:g} s soft start")
+        print(f"  mean body velocity  ux = {vb[0] * 1e3:+.4f} mm/s, uy = {vb[1] * 1e3:+.4f} mm/s,"
+              f" omega = {vb[2]:+.5f} rad/s")
+        print(f"  mean world velocity vx = {vw[0] * 1e3:+.4f} mm/s, vy = {vw[1] * 1e3:+.4f} mm/s")
+        print(f"  mean step per cycle {step:+.4g} {unit}"
+              + (f" ({step_m * 1e6:+.3f} um at the feet)" if axis is Axis.THETA else
+                 f" ({step * 1e6:+.3f} um)"))
+        if args.out:
+            print(f"  trajectory written to {args.out}")
+    return 0

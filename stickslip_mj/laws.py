@@ -1,0 +1,236 @@
+"""Measurements of the stick-slip laws on the physics model: step per cycle, frequency and
+amplitude sweeps, back-slip, cross-axis error, standstill drift.
+
+Each function runs open-loop episodes (batched, C speed) and returns a frozen result; the
+benchmark ``benchmarks/stickslip_laws.py`` prints them as tables and the tests check them on
+short runs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from stickslip_mj.drive import AXIS_ORDER, Axis, AxisCommand
+from stickslip_mj.model import BuiltModel
+from stickslip_mj.sim import Runner, run_open_loop
+from stickslip_mj.trajectory import Trajectory
+
+# Default timing of a step measurement: the soft start lets the body reach the ramp speed with
+# the friction available (30 mm/s at mu*g = 1.5 m/s^2 takes 20 ms, more with the legs
+# slipping part of the time); the mean is taken over the
+# window after it.
+SOFT_START = 0.03
+WINDOW = 0.03
+
+
+@dataclass(frozen=True)
+class DriveSetting:
+    """One open-loop drive: axis commands, by axis (stepping or scanning)."""
+
+    commands: tuple[tuple[Axis, AxisCommand], ...]
+
+    @staticmethod
+    def single(axis: Axis, frequency: float, amplitude: float, direction: int = 1
+               ) -> DriveSetting:
+        """One axis stepping."""
+        return DriveSetting(((axis, AxisCommand.stepping(frequency, amplitude, direction)),))
+
+    def as_dict(self) -> dict[Axis, AxisCommand]:
+        """The commands as the dict the drive takes."""
+        return dict(self.commands)
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """Mean motion of one open-loop drive over the measurement window.
+
+    Attributes:
+        setting: the drive.
+        velocity_body: mean body-frame velocity [ux, uy, omega], m/s, m/s, rad/s.
+        velocity_world: mean world-frame velocity [vx, vy, omega].
+        step_per_cycle: mean displacement per cycle of the first axis's frequency along that
+            axis (m, or rad for theta); NaN when it does not step.
+        max_lift: largest platform rise above its resting height during the run, m.
+    """
+
+    setting: DriveSetting
+    velocity_body: np.ndarray
+    velocity_world: np.ndarray
+    step_per_cycle: float
+    max_lift: float
+
+
+def measure(models: BuiltModel | Sequence[BuiltModel], settings: Sequence[DriveSetting], *,
+            soft_start: float = SOFT_START, window: float = WINDOW, nthread: int = 1,
+            record_every: int = 5) -> list[StepResult]:
+    """Run each drive setting (one simulation each, batched) and measure its mean motion."""
+    trajs = run_open_loop(models, [s.as_dict() for s in settings], soft_start + window,
+                          soft_start=soft_start, nthread=nthread, record_every=record_every)
+    return [step_result(s, tr, soft_start) for s, tr in zip(settings, trajs, strict=True)]
+
+
+def step_result(setting: DriveSetting, traj: Trajectory, t0: float) -> StepResult:
+    """The StepResult of a recorded run, averaged from ``t0`` to the end."""
+    w = traj.window(t0, None)
+    vb = w.mean_velocity_body()
+    axis, cmd = setting.commands[0]
+    k = AXIS_ORDER.index(axis)
+    step = vb[k] / cmd.frequency if cmd.frequency > 0 else float("nan")
+    lift = float(np.max(traj.height) - traj.height[0])
+    return StepResult(setting, vb, w.mean_velocity_world(), float(step), lift)
+
+
+@dataclass(frozen=True)
+class LinearFit:
+    """Least-squares line y = slope * x + intercept with its coefficient of determination."""
+
+    slope: float
+    intercept: float
+    r2: float
+
+    @staticmethod
+    def of(x: np.ndarray, y: np.ndarray) -> LinearFit:
+        """Fit a line to (x, y)."""
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        a, b = np.polyfit(x, y, 1)
+        resid = y - (a * x + b)
+        ss = float(np.sum((y - y.mean()) ** 2))
+        r2 = 1.0 - float(np.sum(resid**2)) / ss if ss > 0 else 1.0
+        return LinearFit(float(a), float(b), r2)
+
+
+@dataclass(frozen=True)
+class FrequencySweep:
+    """Velocity along an axis against drive frequency at fixed amplitude."""
+
+    axis: Axis
+    amplitude: float
+    frequency: np.ndarray
+    velocity: np.ndarray
+    step: np.ndarray
+    fit: LinearFit
+
+
+def frequency_sweep(model: BuiltModel, axis: Axis, frequencies: Sequence[float],
+                    amplitude: float, *, nthread: int = 1, **kw) -> FrequencySweep:
+    """Measure the velocity along ``axis`` at each frequency and fit a line through the origin
+    region (all points given)."""
+    res = measure(model, [DriveSetting.single(axis, f, amplitude) for f in frequencies],
+                  nthread=nthread, **kw)
+    k = AXIS_ORDER.index(axis)
+    f = np.asarray(frequencies, float)
+    v = np.array([r.velocity_body[k] for r in res])
+    return FrequencySweep(axis, amplitude, f, v, v / f, LinearFit.of(f, v))
+
+
+@dataclass(frozen=True)
+class AmplitudeSweep:
+    """Step per cycle against amplitude at fixed frequency, with the zero-step threshold."""
+
+    axis: Axis
+    frequency: float
+    amplitude: np.ndarray
+    step: np.ndarray
+    threshold: float  # largest amplitude whose step is below 2% of the full-amplitude step, V
+
+
+def amplitude_sweep(model: BuiltModel, axis: Axis, amplitudes: Sequence[float],
+                    frequency: float, *, nthread: int = 1, **kw) -> AmplitudeSweep:
+    """Measure the step per cycle at each amplitude (the last is taken as full amplitude)."""
+    res = measure(model, [DriveSetting.single(axis, frequency, a) for a in amplitudes],
+                  nthread=nthread, **kw)
+    a = np.asarray(amplitudes, float)
+    step = np.array([r.step_per_cycle for r in res])
+    full = step[np.argmax(a)]
+    below = a[np.abs(step) < 0.02 * abs(full)]
+    return AmplitudeSweep(axis, frequency, a, step, float(below.max()) if below.size else 0.0)
+
+
+def flyback_threshold(model: BuiltModel) -> float:
+    """Closed-form peak amplitude below which a flyback cannot break static friction, V.
+
+    A flyback of swing 2A, fast against the body mode, changes a leg's tube force by k*g*2A
+    while the platform has not yet moved; the foot slips only if that exceeds its friction
+    limit mu*N with N = m*g/3. So A* = mu*m*g / (6*k*g_v) (k*g_v: the actuator gain, N/V). The
+    amplifier filter and the tube damping soften the force edge, so the measured threshold lies
+    above this bound.
+    """
+    p = model.preset
+    r = p.robot
+    n = r.total_mass * 9.81 / 3
+    gain = r.tube.actuator_gain * min(p.imperfections.gain_scale)
+    mu = r.friction * max(p.imperfections.friction_scale)
+    return mu * n / (2 * gain)
+
+
+@dataclass(frozen=True)
+class BackSlip:
+    """Backward motion of the body along the driven axis during the flybacks."""
+
+    per_cycle: np.ndarray  # largest backward excursion within each cycle, m (or rad)
+    step: float  # mean net step per cycle, m (or rad)
+
+
+def back_slip(traj: Trajectory, axis: Axis, frequency: float, t0: float = SOFT_START
+              ) -> BackSlip:
+    """Largest drop of the body's position along ``axis`` (in the body frame at t0) within each
+    drive cycle after ``t0``; a positive value is motion against the drive direction."""
+    w = traj.window(t0, None)
+    k = AXIS_ORDER.index(axis)
+    if k < 2:
+        th0 = w.pose[0, 2]
+        c, s = np.cos(th0), np.sin(th0)
+        rot = np.array([[c, s], [-s, c]])
+        pos = (w.pose[:, :2] - w.pose[0, :2]) @ rot.T
+        x = pos[:, k]
+    else:
+        x = w.pose[:, 2] - w.pose[0, 2]
+    cycle = np.floor((w.t - w.t[0]) * frequency).astype(int)
+    drops = []
+    for c_ in range(cycle.max()):
+        seg = x[cycle == c_]
+        if seg.size < 3:
+            continue
+        running_max = np.maximum.accumulate(seg)
+        drops.append(float(np.max(running_max - seg)))
+    ncyc = max(1, cycle.max())
+    return BackSlip(np.array(drops), float((x[cycle == ncyc][0] - x[0]) / ncyc)
+                    if np.any(cycle == ncyc) else float("nan"))
+
+
+@dataclass(frozen=True)
+class Drift:
+    """Creep of the platform at standstill with the tubes held deflected."""
+
+    duration: float
+    displacement: float  # |xy displacement| over the hold, m
+    rotation: float  # |heading change| over the hold, rad
+
+
+def standstill_drift(model: BuiltModel, volts: Sequence[float], *, duration: float = 1.0,
+                     ramp: float = 0.02, nthread: int = 1) -> Drift:
+    """Ramp the channels slowly to ``volts`` (6,), settle, then hold and measure the creep.
+
+    The ramp (``ramp`` s) and a settling time of the same length come first; the drift is
+    measured over the following ``duration`` s.
+    """
+    runner = Runner(model, nthread=nthread, record_every=50)
+    runner.reset()
+    dt = runner.dt
+    v = np.asarray(volts, float)
+    nr = int(round(ramp / dt)) // 50 * 50
+    share = np.arange(1, nr + 1)[:, None] / nr
+    runner.step(share * v)
+    runner.step(np.tile(v, (nr, 1)))
+    start = runner.current_poses()[0].copy()
+    chunk = int(round(0.02 / dt)) // 50 * 50
+    nchunks = max(1, int(round(duration / (chunk * dt))))
+    hold = np.tile(v, (chunk, 1))
+    for _ in range(nchunks):
+        runner.step(hold)
+    end = runner.current_poses()[0]
+    return Drift(nchunks * chunk * dt, float(np.hypot(*(end[:2] - start[:2]))),
+                 float(abs(end[2] - start[2])))
