@@ -70,7 +70,8 @@ class NavigationFunction:
         h2 = (self.heading_length / rho) ** 2
         dth = q[:, 2] - self.goal[2]
         dp = p - g
-        gamma = np.sum(dp**2, axis=1) + 2 * h2 * (1 - np.cos(dth))
+        # 2 (1 - cos d) written as 4 sin^2(d/2): no cancellation for small d.
+        gamma = np.sum(dp**2, axis=1) + 4 * h2 * np.sin(dth / 2) ** 2
         dgamma = np.concatenate([2 * dp, (2 * h2 * np.sin(dth))[:, None]], axis=1)  # d/d(p~, th)
         # beta factors (n, m+1) and their gradients wrt p~ (n, m+1, 2)
         cs = (self.world.centers - c0) / rho

@@ -1,0 +1,110 @@
+"""Sphere worlds and scenario files: valid ones load, invalid ones are refused in one line."""
+
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from controllers import Disc, ScenarioError, SphereWorld, load_scenario, random_world
+from controllers.scenario import scenario_from_dict
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "scenarios" / "paper_sim.toml"
+
+
+def paper_dict():
+    return tomllib.loads(PAPER.read_text())
+
+
+def test_paper_scenario_loads_with_the_brief_dimensions():
+    s = load_scenario(PAPER)
+    assert s.world.robot_radius == 0.012
+    assert len(s.world.obstacles) == 3
+    assert all(0.004 <= ob.radius <= 0.008 for ob in s.world.obstacles)
+    assert s.controller.u_max == (0.01, 0.01, 0.5)
+    d = np.linalg.norm(s.start[:2] - s.goal[:2])
+    assert 0.035 < d < 0.045
+    # The straight segment start -> goal crosses an inflated obstacle, so the path must bend.
+    seg = np.linspace(s.start[:2], s.goal[:2], 1001)
+    assert np.any(~s.world.is_free(seg))
+
+
+def test_clearance_closed_form():
+    w = SphereWorld(Disc((0.0, 0.0), 0.06), (Disc((0.02, 0.0), 0.005),), 0.012)
+    # Origin: 60 - 12 = 48 mm to the boundary, 20 - 5 - 12 = 3 mm to the obstacle.
+    assert w.clearance(np.array([0.0, 0.0])) == pytest.approx(0.003, abs=1e-15)
+    # (-0.04, 0): boundary gap 48 - 40 = 8 mm, obstacle gap 60 - 17 = 43 mm.
+    assert w.clearance(np.array([-0.04, 0.0])) == pytest.approx(0.008, abs=1e-15)
+
+
+def _with(mutate):
+    d = paper_dict()
+    mutate(d)
+    return d
+
+
+BAD = {
+    "overlapping obstacles": (
+        lambda d: d["obstacles"][1].update(center=[0.0, -0.01]),
+        "obstacles[1] and obstacles[0] overlap",
+    ),
+    "obstacle at the boundary": (
+        lambda d: d["obstacles"][0].update(center=[0.0, 0.035]),
+        "obstacles[0]",
+    ),
+    "start not free": (lambda d: d["robot"].update(start=[0.0, 0.024, 0.0]), "robot.start"),
+    "goal not free": (lambda d: d["robot"].update(goal=[0.059, 0.0, 0.0]), "robot.goal"),
+    "negative obstacle radius": (
+        lambda d: d["obstacles"][2].update(radius=-0.001),
+        "obstacles[2].radius",
+    ),
+    "zero workspace radius": (lambda d: d["workspace"].update(radius=0.0), "workspace.radius"),
+    "NaN centre": (lambda d: d["obstacles"][0].update(center=[math.nan, 0.0]), "obstacles[0]"),
+    "NaN start": (lambda d: d["robot"].update(start=[0.0, math.inf, 0.0]), "robot.start"),
+    "robot too big": (lambda d: d["robot"].update(radius=0.07), "robot.radius"),
+    "k below 1": (lambda d: d["navigation"].update(k=0.5), "navigation.k"),
+    "bad argmax": (lambda d: d["controller"].update(argmax="best"), "controller.argmax"),
+    "bad u_max": (lambda d: d["controller"].update(u_max=[0.01, 0.0, 0.5]), "controller.u_max"),
+    "unknown key": (lambda d: d["controller"].update(speed=1.0), "controller.speed"),
+    "missing goal": (lambda d: d["robot"].pop("goal"), "robot.goal"),
+    "missing workspace": (lambda d: d.pop("workspace"), "[workspace]"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_scenarios_are_refused_in_one_line_naming_the_element(case):
+    mutate, needle = BAD[case]
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict(_with(mutate))
+    msg = str(info.value)
+    assert needle in msg
+    assert "\n" not in msg
+
+
+def test_missing_file_and_bad_toml(tmp_path):
+    with pytest.raises(ScenarioError, match="cannot read"):
+        load_scenario(tmp_path / "nope.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[workspace\nradius = 1")
+    with pytest.raises(ScenarioError, match="not valid TOML"):
+        load_scenario(bad)
+    nan = tmp_path / "nan.toml"
+    nan.write_text(PAPER.read_text().replace("radius = 0.060", "radius = nan"))
+    with pytest.raises(ScenarioError, match="workspace.radius"):
+        load_scenario(nan)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(0, 4))
+def test_random_worlds_are_valid_and_sample_free_points(seed, n):
+    rng = np.random.default_rng(seed)
+    w = random_world(rng, n_obstacles=n, obstacle_radius=(0.002, 0.005))
+    p = w.sample_free(rng, 50, margin=1e-4)
+    assert p.shape == (50, 2)
+    assert np.all(w.clearance(p) > 1e-4)
+    # Rebuilding from its parts re-runs validation (it must pass).
+    SphereWorld(w.workspace, w.obstacles, w.robot_radius)
