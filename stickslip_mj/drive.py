@@ -127,6 +127,7 @@ class _AxisState:
     phase: float = 0.0  # cycles, in [0, 1)
     level: float = 0.0  # V, the axis value before weighting (signed as the ramp moves)
     stepping: bool = False  # whether the last chunk was a sawtooth
+    ramp: float = 1.0  # ramp share of the period of the last sawtooth chunk
 
 
 class Drive:
@@ -185,11 +186,16 @@ class Drive:
         fly = min(flyback_time(amp, self.amplifier) * cmd.frequency,
                   self.amplifier.max_flyback_fraction)
         ramp = 1.0 - fly
-        if not st.stepping:
-            # Enter the sawtooth where its ramp passes the current level: no voltage jump.
+        if not st.stepping or (st.phase < st.ramp and ramp != st.ramp):
+            # Enter the sawtooth, or carry on after a change of frequency or amplitude, where its
+            # ramp passes the current level: the phase moves on, the voltage does not jump.
             s0 = float(np.clip(-st.level / (cmd.direction * amp), -1.0, 1.0))
             st.phase = ramp * (s0 + 1.0) / 2.0
             st.stepping = True
+        elif st.phase >= st.ramp:
+            # Mid-flyback: finish it at the new settings from the same share of the flyback.
+            st.phase = ramp + (st.phase - st.ramp) / (1.0 - st.ramp) * (1.0 - ramp)
+        st.ramp = ramp
         phase = st.phase + cmd.frequency * dt * np.arange(1, nstep + 1)
         p = np.mod(phase, 1.0)
         # s rises from -1 to +1 on the ramp and falls back on the flyback; the + direction uses

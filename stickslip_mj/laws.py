@@ -18,11 +18,13 @@ from stickslip_mj.model import BuiltModel
 from stickslip_mj.sim import Runner, run_open_loop
 from stickslip_mj.trajectory import Trajectory
 
-# Default timing of a step measurement: the soft start lets the body reach the ramp speed with
-# the friction available (30 mm/s at mu*g = 1.5 m/s^2 takes 20 ms, more with the legs
-# slipping part of the time); the mean is taken over the
-# window after it.
+# Default timing of a step measurement: the soft start raises amplitude and frequency over 30 ms;
+# the body, accelerated by friction alone (at most mu*g = 1.5 m/s^2, less while the feet slip
+# part of each cycle), reaches its steady speed about 30 ms later (measured: at 1200 Hz the
+# 20 ms means after the soft start read 21.8, 27.4, 28.1, 28.1 mm/s); the mean is taken over
+# the window after that settling time.
 SOFT_START = 0.03
+SETTLE = 0.03
 WINDOW = 0.03
 
 
@@ -64,12 +66,16 @@ class StepResult:
 
 
 def measure(models: BuiltModel | Sequence[BuiltModel], settings: Sequence[DriveSetting], *,
-            soft_start: float = SOFT_START, window: float = WINDOW, nthread: int = 1,
-            record_every: int = 5) -> list[StepResult]:
-    """Run each drive setting (one simulation each, batched) and measure its mean motion."""
-    trajs = run_open_loop(models, [s.as_dict() for s in settings], soft_start + window,
+            soft_start: float = SOFT_START, settle: float = SETTLE, window: float = WINDOW,
+            nthread: int = 1, record_every: int = 5) -> list[StepResult]:
+    """Run each drive setting (one simulation each, batched) and measure its mean motion.
+
+    Each run is a soft start, a settling time and the measurement window (all in s).
+    """
+    trajs = run_open_loop(models, [s.as_dict() for s in settings], soft_start + settle + window,
                           soft_start=soft_start, nthread=nthread, record_every=record_every)
-    return [step_result(s, tr, soft_start) for s, tr in zip(settings, trajs, strict=True)]
+    return [step_result(s, tr, soft_start + settle)
+            for s, tr in zip(settings, trajs, strict=True)]
 
 
 def step_result(setting: DriveSetting, traj: Trajectory, t0: float) -> StepResult:

@@ -238,8 +238,10 @@ class Recorder:
         if chunk.sensordata is not None:
             self._s.append(chunk.sensordata)
 
-    def trajectories(self, initial: np.ndarray | None = None) -> list[Trajectory]:
-        """One Trajectory per simulation; ``initial`` qpos (nsim, nq) is prepended at t = 0."""
+    def trajectories(self, initial: np.ndarray | None = None,
+                     initial_sensordata: np.ndarray | None = None) -> list[Trajectory]:
+        """One Trajectory per simulation; ``initial`` qpos (nsim, nq) (and sensordata) is
+        prepended at t = 0."""
         r = self.runner
         t = np.concatenate(self._t)
         q = np.concatenate(self._q, axis=1)
@@ -250,7 +252,8 @@ class Recorder:
             q = np.concatenate([initial[:, None], q], axis=1)
             v = np.concatenate([np.zeros((r.nsim, 1, v.shape[2])), v], axis=1)
             if s is not None:
-                s = np.concatenate([s[:, :1] * 0, s], axis=1)
+                s0 = s[:, :1] * 0 if initial_sensordata is None else initial_sensordata[:, None]
+                s = np.concatenate([s0, s], axis=1)
         out = []
         for i in range(r.nsim):
             pose = r.poses(q[i])
@@ -323,6 +326,7 @@ def run_open_loop(models: BuiltModel | Sequence[BuiltModel],
     drives = [Drive(b.preset.robot, b.preset.amplifier) for b in models]
     rec = Recorder(runner, meta=dict(kind="open-loop", soft_start=soft_start))
     initial = runner.batch.bind("qpos").copy()
+    initial_sens = runner.batch.bind("sensordata").copy() if contacts else None
     k = record_every
     chunk = max(k, int(round(CHUNK_TIME / runner.dt)) // k * k)
     total = int(round(duration / runner.dt)) // k * k
@@ -344,7 +348,7 @@ def run_open_loop(models: BuiltModel | Sequence[BuiltModel],
         done += n
         if progress is not None:
             progress(done / total)
-    return rec.trajectories(initial)
+    return rec.trajectories(initial, initial_sens)
 
 
 def _scaled(cmd: AxisCommand, share: float) -> AxisCommand:

@@ -114,7 +114,7 @@ class Trajectory:
         if not path.is_file():
             raise UserError(f"trajectory file {path} does not exist")
         try:
-            with np.load(path, allow_pickle=False) as z:
+            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
                 header = json.loads(str(z["header"]))
                 if header.get("format") != FORMAT:
                     raise UserError(f"{path} is not a stickslip_mj trajectory file")

@@ -17,6 +17,11 @@
 <mujoco model="miniman3">
   <compiler angle="radian" autolimits="true" meshdir="assets"/>
 
+  <!-- timestep 1 us, contact time constant 2 timesteps, elliptic cones, impratio 100 keep the
+       friction creep far below one step (README.md, "Numerical convergence"). -->
+  <option timestep="1e-6" integrator="implicitfast" cone="elliptic" impratio="100"
+          tolerance="1e-10" iterations="50" noslip_iterations="0" gravity="0 0 -9.81"/>
+
   <asset>
     <mesh name="platform" file="platform.stl"/>
     <mesh name="tube" file="tube.stl"/>

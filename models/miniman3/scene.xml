@@ -1,15 +1,10 @@
 <!--
   The MINIMAN III-class robot on a glass plate, with lights and a top-down CCD camera
-  (Reference: the paper's experimental setup, Section V-A). Numerical settings are the defaults
-  chosen by benchmarks/convergence.py (see README.md, "Numerical convergence").
+  (Reference: the paper's experimental setup, Section V-A). The numerical settings are in
+  miniman3.xml, chosen by benchmarks/convergence.py (README.md, "Numerical convergence").
 -->
 <mujoco model="miniman3_scene">
   <include file="miniman3.xml"/>
-
-  <!-- timestep 1 us, contact time constant 2 timesteps, elliptic cones, impratio 100 keep the
-       friction creep far below one step (README.md, "Numerical convergence"). -->
-  <option timestep="1e-6" integrator="implicitfast" cone="elliptic" impratio="100"
-          tolerance="1e-10" iterations="50" noslip_iterations="0" gravity="0 0 -9.81"/>
 
   <visual>
     <global offwidth="1280" offheight="960"/>

@@ -8,7 +8,7 @@ import math
 
 from stickslip_mj.drive import AXIS_ORDER, Axis, AxisCommand, validate_stepping
 from stickslip_mj.errors import UserError
-from stickslip_mj.laws import SOFT_START
+from stickslip_mj.laws import SETTLE, SOFT_START
 from stickslip_mj.model import build_model
 from stickslip_mj.params import DEFAULT_PRESET, PRESET_NAMES
 from stickslip_mj.progress import Progress
@@ -27,10 +27,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--amplitude", required=True, type=float, metavar="VOLTS",
                    help="sawtooth peak voltage (rated: 150 V)")
     p.add_argument("--duration", required=True, type=float, metavar="S",
-                   help="simulated time measured after the soft start")
+                   help="simulated time measured after the soft start and settling")
     p.add_argument("--soft-start", type=float, default=SOFT_START, metavar="S",
                    help=f"amplitude and frequency ramp before the measurement (default "
                         f"{SOFT_START} s)")
+    p.add_argument("--settle", type=float, default=SETTLE, metavar="S",
+                   help=f"time after the soft start for the body to reach its steady speed, "
+                        f"not measured (default {SETTLE} s)")
     p.add_argument("--preset", default=DEFAULT_PRESET, choices=PRESET_NAMES)
     p.add_argument("--contacts", action="store_true", help="record foot contact forces")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -46,21 +49,24 @@ def run(args: argparse.Namespace) -> int:
                       amplifier=built.preset.amplifier)
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise UserError(f"duration {args.duration!r} s is not accepted; give a value > 0")
-    if not (math.isfinite(args.soft_start) and args.soft_start >= 0):
-        raise UserError(f"soft start {args.soft_start!r} s is not accepted; give a value >= 0")
+    for name in ("soft_start", "settle"):
+        value = getattr(args, name)
+        if not (math.isfinite(value) and value >= 0):
+            raise UserError(f"--{name.replace('_', '-')} {value!r} s is not accepted; give a "
+                            f"value >= 0")
     if args.out and not args.out.endswith(".npz"):
         raise UserError(f"--out {args.out!r}: give a file name ending in .npz")
     axis = Axis(args.axis)
     direction = 1 if args.direction == "+" else -1
     cmd = {axis: AxisCommand.stepping(args.frequency, args.amplitude, direction)}
     with Progress("drive", enabled=not args.json) as progress:
-        (traj,) = run_open_loop(built, cmd, args.soft_start + args.duration,
+        (traj,) = run_open_loop(built, cmd, args.soft_start + args.settle + args.duration,
                                 soft_start=args.soft_start, contacts=args.contacts,
                                 progress=progress)
     traj = type(traj)(**{**traj.__dict__, "meta": dict(
         traj.meta, axis=axis.value, direction=direction, frequency=args.frequency,
         amplitude=args.amplitude)})
-    window = traj.window(args.soft_start, None)
+    window = traj.window(args.soft_start + args.settle, None)
     vb = window.mean_velocity_body()
     vw = window.mean_velocity_world()
     k = AXIS_ORDER.index(axis)
@@ -72,6 +78,7 @@ def run(args: argparse.Namespace) -> int:
     summary = dict(
         axis=axis.value, direction=args.direction, frequency_hz=f, amplitude_v=args.amplitude,
         preset=args.preset, duration_s=args.duration, soft_start_s=args.soft_start,
+        settle_s=args.settle,
         velocity_world=[float(v) for v in vw], velocity_body=[float(v) for v in vb],
         step_per_cycle_m=float(step_m),
         step_per_cycle_rad=float(step) if axis is Axis.THETA else None,
@@ -83,7 +90,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         unit = "rad" if axis is Axis.THETA else "m"
         print(f"preset {args.preset}: {axis.value}{args.direction} at {f:g} Hz, "
-              f"{args.amplitude:g} V, {args.duration:g} s after a {args.soft_start:g} s soft start")
+              f"{args.amplitude:g} V, {args.duration:g} s after a {args.soft_start:g} s soft start "
+              f"and {args.settle:g} s settling")
         print(f"  mean body velocity  ux = {vb[0] * 1e3:+.4f} mm/s, uy = {vb[1] * 1e3:+.4f} mm/s,"
               f" omega = {vb[2]:+.5f} rad/s")
         print(f"  mean world velocity vx = {vw[0] * 1e3:+.4f} mm/s, vy = {vw[1] * 1e3:+.4f} mm/s")
