@@ -1,0 +1,106 @@
+"""Video of a rendered trajectory: frame times, playback speed, and MP4 (or GIF) writing."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import sys
+import tempfile
+from collections.abc import Iterable
+
+import numpy as np
+
+from stickslip_mj.trajectory import Trajectory
+
+MIN_VIDEO_S = 10.0  # shorter runs are slowed down to this length, s
+MAX_VIDEO_S = 60.0  # longer runs are sped up to this length, s
+MAX_FPS = 240.0
+
+
+def video_times(traj: Trajectory, fps: float, video_seconds: float | None = None
+                ) -> tuple[np.ndarray, float]:
+    """Frame times and the playback speed (simulated seconds per video second).
+
+    By default the video lasts the run's duration clipped to [MIN_VIDEO_S, MAX_VIDEO_S]: a run
+    shorter than 10 s is slowed down to 10 s, a run of 10-60 s plays in real time, a longer run is
+    sped up to 60 s.
+
+    Args:
+        traj: the trajectory.
+        fps: frames per video second.
+        video_seconds: video length, s, instead of the default rule.
+
+    Returns:
+        Times (n,), s, evenly spaced from the first to the last sample, and the speed.
+    """
+    dur = traj.duration
+    length = video_seconds if video_seconds is not None else min(max(dur, MIN_VIDEO_S), MAX_VIDEO_S)
+    n = max(int(round(length * fps)), 1)
+    times = traj.t[0] + np.arange(n) * (dur / max(n - 1, 1))
+    return times, dur / length
+
+
+def ffmpeg_available() -> bool:
+    """Whether imageio-ffmpeg and its ffmpeg binary are present."""
+    try:
+        import imageio_ffmpeg
+
+        imageio_ffmpeg.get_ffmpeg_exe()
+    except Exception:  # noqa: BLE001 - ImportError or RuntimeError (no binary)
+        return False
+    return True
+
+
+def write_video(frames: Iterable[np.ndarray], path: str | os.PathLike, *, fps: float,
+                total: int | None = None, progress: bool | None = None) -> pathlib.Path:
+    """Write frames to an MP4 (H.264, through imageio-ffmpeg) or, without ffmpeg, a GIF.
+
+    The file is written under a temporary name in the same folder and renamed onto the target,
+    so a reader never sees a partial video.
+
+    Args:
+        frames: images, each (H, W, 3) uint8, all of one size; consumed lazily.
+        path: target; its suffix is replaced by ``.gif`` when ffmpeg is unavailable.
+        fps: frames per second.
+        total: number of frames, for the progress bar.
+        progress: show a tqdm bar; default only when stderr is a terminal.
+
+    Returns:
+        The path written.
+    """
+    import imageio.v2 as iio
+    from tqdm import tqdm
+
+    path = pathlib.Path(path)
+    mp4 = ffmpeg_available()
+    if not mp4:
+        path = path.with_suffix(".gif")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
+    os.close(fd)
+    show = sys.stderr.isatty() if progress is None else progress
+    try:
+        if mp4:
+            writer = iio.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264",
+                                    quality=8, pixelformat="yuv420p", macro_block_size=2,
+                                    ffmpeg_log_level="error")
+        else:
+            writer = iio.get_writer(tmp, format="GIF", mode="I", duration=1000.0 / fps, loop=0)
+        with writer:
+            for frame in tqdm(frames, total=total, disable=not show, unit="frame",
+                              desc=path.name):
+                writer.append_data(_even(frame) if mp4 else frame)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        pathlib.Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _even(frame: np.ndarray) -> np.ndarray:
+    """Pad to even width and height (yuv420p needs them) by repeating the last row/column."""
+    h, w = frame.shape[:2]
+    if h % 2 or w % 2:
+        frame = np.pad(frame, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
+    return frame
