@@ -1,0 +1,64 @@
+"""``stickslip calibrate``: measure the six half-directions and write the inverse drive map."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from stickslip_mj.calibration import DEFAULT_GRID, HALF_DIRECTIONS, calibrate
+from stickslip_mj.errors import UserError
+from stickslip_mj.model import build_model
+from stickslip_mj.params import DEFAULT_PRESET, PRESET_NAMES
+from stickslip_mj.progress import Progress
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``calibrate`` subcommand."""
+    p = sub.add_parser("calibrate", help="calibrate the inverse drive map",
+                       description="Drive the physics along +x, -x, +y, -y, +theta, -theta over "
+                                   "a grid of sawtooth frequencies (rated amplitude) and in "
+                                   "scanning mode, and write the inverse map (.npz).")
+    p.add_argument("--preset", default=DEFAULT_PRESET, choices=PRESET_NAMES)
+    p.add_argument("--out", metavar="FILE.npz",
+                   help="where to write the map (default map_<preset>.npz here; the shipped "
+                        "maps are stickslip_mj/data/map_<preset>.npz)")
+    p.add_argument("--grid", type=int, default=DEFAULT_GRID, metavar="N",
+                   help=f"frequencies per half-direction (default {DEFAULT_GRID})")
+    p.add_argument("--nthread", type=int, default=0, help="worker threads (0: all cores)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Calibrate and write the map."""
+    if args.grid < 2:
+        raise UserError(f"--grid {args.grid} is not accepted; give an integer >= 2")
+    if args.nthread < 0:
+        raise UserError(f"--nthread {args.nthread} is not accepted; give 0 (all cores) or more")
+    out = args.out or f"map_{args.preset}.npz"
+    if not out.endswith(".npz"):
+        raise UserError(f"--out {out!r}: give a file name ending in .npz")
+    built = build_model(args.preset)
+    with Progress(f"calibrate {args.preset}", enabled=not args.json) as progress:
+        inv = calibrate(built, grid=args.grid, nthread=args.nthread, progress=progress)
+    inv.save(out)
+    if args.json:
+        print(json.dumps(dict(map=out, provenance=inv.provenance,
+                              u_limits=inv.u_limits.tolist(),
+                              mode_switch=inv.mode_switch.tolist(), table=inv.table())))
+        return 0
+    print(f"preset {args.preset}: inverse map written to {out}")
+    print(f"  u_limits  x {inv.u_limits[0] * 1e3:.3f} mm/s, y {inv.u_limits[1] * 1e3:.3f} mm/s, "
+          f"theta {inv.u_limits[2]:.4f} rad/s")
+    print(f"  scanning below x {inv.mode_switch[0] * 1e3:.3f} mm/s, y "
+          f"{inv.mode_switch[1] * 1e3:.3f} mm/s, theta {inv.mode_switch[2]:.4f} rad/s")
+    print("  half-dir  f (Hz)  speed (mm/s | rad/s)  repeat")
+    for h, (axis, sign) in enumerate(HALF_DIRECTIONS):
+        hm = inv.halves[h]
+        scale = 1.0 if axis.value == "theta" else 1e3
+        for f, s, r in zip(hm.frequency, hm.speed, hm.repeat, strict=True):
+            print(f"  {axis.value}{'+' if sign > 0 else '-':<6} {f:7.1f}  {s * scale:10.4f}  "
+                  f"{r * scale:9.2e}")
+        print(f"  {axis.value}{'+' if sign > 0 else '-':<6} scanning gain {hm.scan_gain:.4g} "
+              f"{'rad' if axis.value == 'theta' else 'm'}/V")
+    return 0

@@ -1,0 +1,93 @@
+"""``stickslip errormap``: measure e(u) over a plane of requests; write the map and Figs 2, 4."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+
+from stickslip_mj.calibration import InverseMap
+from stickslip_mj.drive import Axis
+from stickslip_mj.errormap import (
+    DEFAULT_AXIS_POINTS,
+    DEFAULT_MARGIN,
+    PLANES,
+    measure_errormap,
+    plane_requests,
+)
+from stickslip_mj.errors import UserError
+from stickslip_mj.model import build_model
+from stickslip_mj.params import DEFAULT_PRESET, PRESET_NAMES
+from stickslip_mj.plots_errormap import plot_axis_errors, plot_error_contours, save_figure
+from stickslip_mj.progress import Progress
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``errormap`` subcommand."""
+    p = sub.add_parser("errormap", help="measure the velocity-error map e(u)",
+                       description="Request an N x N grid of body velocities over a plane "
+                                   "through the inverse map, measure what the physics performs, "
+                                   "and write DIR/errormap.npz, the |e| contours (Fig. 2) and "
+                                   "the errors along x (Fig. 4); prints u_max and c of (3)-(4).")
+    p.add_argument("--plane", required=True, choices=list(PLANES))
+    p.add_argument("--grid", required=True, type=int, metavar="N")
+    p.add_argument("--preset", default=DEFAULT_PRESET, choices=PRESET_NAMES)
+    p.add_argument("--map", metavar="FILE.npz", help="inverse map (default the shipped one)")
+    p.add_argument("--span", type=float, nargs=2, metavar=("UA", "UB"),
+                   help="half-widths of the plane, SI (m/s or rad/s); default the calibrated "
+                        "limits")
+    p.add_argument("--axis-points", type=int, default=DEFAULT_AXIS_POINTS, metavar="M",
+                   help=f"points per favoured half-direction for (3)-(4) (default "
+                        f"{DEFAULT_AXIS_POINTS})")
+    p.add_argument("--margin", type=float, default=DEFAULT_MARGIN,
+                   help=f"c_ij = (1 + margin) * measured ratio (default {DEFAULT_MARGIN})")
+    p.add_argument("--out", metavar="DIR", help="output folder (default errormap_<plane>)")
+    p.add_argument("--nthread", type=int, default=0, help="worker threads (0: all cores)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Measure, save and print."""
+    if args.grid < 2:
+        raise UserError(f"--grid {args.grid} is not accepted; give an integer >= 2")
+    if args.axis_points < 2:
+        raise UserError(f"--axis-points {args.axis_points} is not accepted; give >= 2")
+    if not (math.isfinite(args.margin) and args.margin >= 0):
+        raise UserError(f"--margin {args.margin!r} is not accepted; give a value >= 0")
+    if args.nthread < 0:
+        raise UserError(f"--nthread {args.nthread} is not accepted; give 0 (all cores) or more")
+    built = build_model(args.preset)
+    inv = InverseMap.load(args.map, built) if args.map else InverseMap.for_model(built)
+    span = tuple(args.span) if args.span else None
+    plane_requests(inv, args.plane, args.grid, span)  # refuse bad spans before any work
+    out = pathlib.Path(args.out or f"errormap_{args.plane}")
+    with Progress(f"errormap {args.plane}", enabled=not args.json) as progress:
+        res = measure_errormap(built, inv, args.plane, args.grid, span=span,
+                               axis_points=args.axis_points, margin=args.margin,
+                               nthread=args.nthread, progress=progress)
+    path = res.save(out / "errormap.npz")
+    fig2 = plot_error_contours(res)["ax"].figure
+    fig4 = plot_axis_errors(res, axis=Axis.X)["ax"].figure
+    f2 = save_figure(fig2, out / "fig2_error_contours.png")
+    f4 = save_figure(fig4, out / "fig4_error_x.png")
+    con = res.constraint.as_dict()
+    if args.json:
+        print(json.dumps(dict(con, plane=args.plane, grid=args.grid, preset=args.preset,
+                              errormap=str(path), figures=[str(f2), str(f4)])))
+        return 0
+    print(f"preset {args.preset}: {args.grid} x {args.grid} error map over {args.plane} "
+          f"written to {path}")
+    print(f"  figures {f2}, {f4}")
+    names = ("x", "y", "theta")
+    for j, name in enumerate(names):
+        if not con["exists"][j]:
+            print(f"  {name}: no u_max satisfies (3)-(4) at the measured speeds")
+            continue
+        unit = "rad/s" if name == "theta" else "m/s"
+        cs = ", ".join(f"c_{names[i]}{name} = {con['c'][i][j]:.3g}" for i in range(3))
+        tot = sum(con["c_scaled"][i][j] for i in range(3))
+        print(f"  {name}: u_max = {con['u_max'][j]:.4g} {unit}; {cs} (SI); "
+              f"sum of scaled c = {tot:.3f}")
+    return 0

@@ -1,0 +1,336 @@
+"""Velocity-error maps e(u) = performed - requested measured on the physics through the inverse map.
+
+A requested body velocity u goes through :class:`~stickslip_mj.calibration.InverseMap` to axis
+commands, the physics runs them (batched, all cores) and the steady body velocity is measured as
+in the calibration; e(u) is the difference, in the body frame (m/s, m/s, rad/s). Nothing random
+is added: the Fig. 2 pattern (small error along the favoured axes, large in mixed directions,
+where the superposed waveforms clip at the rated voltage) emerges from the contact physics.
+
+Conditions (3)-(4) are evaluated on a sweep along each favoured direction j (both signs, from
+the mode switch to the calibrated limit): with r_ij(u) = |e_i(u o sigma_j)| / |u_j| at the
+measured points, c_ij = (1 + margin) * max r_ij over the points with |u_j| <= u_j^max, and
+u_j^max is the largest measured speed for which sum_i c~_ij < 1. The units of c_ij are those of
+e_i over those of u_j (c_theta,x in rad/m, c_x,theta in m/rad); the sum in (4) is taken on the
+dimensionless c~_ij, with rotation converted to the foot speed at the leg radius L (10 mm):
+c~_theta,x = L c_theta,x, c~_x,theta = c_x,theta / L. The margin (default 10 %) covers the speeds
+between the measured points and the measurement's repeatability. Where even the lowest measured
+speed breaks (4), u_j^max = 0 and c_:j is NaN: no such bound exists. A c that would be 0 is
+floored at C_FLOOR (4) needs c > 0.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import pathlib
+import zipfile
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from stickslip_mj.calibration import InverseMap, Timing, measure
+from stickslip_mj.drive import AXIS_ORDER, Axis
+from stickslip_mj.errors import UserError
+from stickslip_mj.model import BuiltModel
+from stickslip_mj.trajectory import atomic_savez
+
+FORMAT = "stickslip_mj.errormap"
+VERSION = 1
+PLANES: dict[str, tuple[Axis, Axis]] = {"xy": (Axis.X, Axis.Y), "x-theta": (Axis.X, Axis.THETA),
+                                        "y-theta": (Axis.Y, Axis.THETA)}
+DEFAULT_MARGIN = 0.1
+DEFAULT_AXIS_POINTS = 6
+C_FLOOR = 1e-6
+
+
+def measure_errors(built: BuiltModel, inverse: InverseMap, u: np.ndarray, *,
+                   timing: Timing | None = None, nthread: int = 0,
+                   progress: Callable[[float], None] | None = None) -> np.ndarray:
+    """Performed steady body velocity for each requested u, through the inverse map.
+
+    Args:
+        built: the physics model.
+        inverse: the map used to turn u into commands.
+        u: requested body velocities, (n, 3), m/s, m/s, rad/s (within ``inverse.u_limits``).
+        timing: measurement timing (default the calibration's).
+        nthread: worker threads (0: all cores).
+        progress: called with the share done.
+
+    Returns:
+        Performed body velocities, (n, 3).
+    """
+    u = np.atleast_2d(np.asarray(u, dtype=float))
+    cmds = [inverse.commands(row) for row in u]
+    m = measure(built, cmds, timing=timing or inverse.calibration.timing, nthread=nthread,
+                progress=progress)
+    return m.velocity
+
+
+def axis_requests(inverse: InverseMap, points: int = DEFAULT_AXIS_POINTS) -> np.ndarray:
+    """Requests along each favoured direction, both signs, mode switch to limit, (6*points, 3)."""
+    if int(points) != points or points < 2:
+        raise UserError(f"axis points {points!r} is not accepted; give an integer >= 2")
+    lim, lo = inverse.u_limits, inverse.mode_switch
+    rows = []
+    for j in range(3):
+        for sign in (1, -1):
+            for s in np.linspace(lo[j], lim[j], int(points)):
+                r = np.zeros(3)
+                r[j] = sign * s
+                rows.append(r)
+    return np.array(rows)
+
+
+def scale_vector(length_scale: float) -> np.ndarray:
+    """Factors that turn (m/s, m/s, rad/s) into comparable speeds (rad/s times L), (3,)."""
+    return np.array([1.0, 1.0, length_scale])
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """Conditions (3)-(4) along the favoured directions.
+
+    Attributes:
+        u_max: largest |u_j| for which (3)-(4) hold, (3,), m/s, m/s, rad/s (0 where none).
+        c: c_ij, row i the error component, column j the direction, (3, 3), SI (units of e_i
+            per unit of u_j); NaN columns where none exists.
+        c_scaled: the same, dimensionless with rotation at the leg radius, (3, 3).
+        exists: whether a u_j^max > 0 exists, (3,).
+        margin: inflation of the measured ratios.
+        length_scale: L, m.
+    """
+
+    u_max: np.ndarray
+    c: np.ndarray
+    c_scaled: np.ndarray
+    exists: np.ndarray
+    margin: float
+    length_scale: float
+
+    def as_dict(self) -> dict:
+        """JSON-ready form (NaN as None)."""
+        def clean(a):
+            return [[None if not np.isfinite(v) else float(v) for v in row] for row in a]
+        return dict(u_max=[float(v) for v in self.u_max], c=clean(self.c),
+                    c_scaled=clean(self.c_scaled), exists=[bool(v) for v in self.exists],
+                    margin=self.margin, length_scale=self.length_scale,
+                    axes=[a.value for a in AXIS_ORDER])
+
+
+def favoured_constraint(requested: np.ndarray, performed: np.ndarray, *, length_scale: float,
+                        margin: float = DEFAULT_MARGIN) -> Constraint:
+    """u_j^max and c_ij of (3)-(4) from measurements along the favoured directions.
+
+    Args:
+        requested: requests with one non-zero component each, (n, 3).
+        performed: the performed velocities, (n, 3).
+        length_scale: L for the dimensionless sum, m.
+        margin: c_ij = (1 + margin) * the largest measured ratio.
+
+    Returns:
+        The constraint (see the module docstring).
+    """
+    req, perf = np.asarray(requested, float), np.asarray(performed, float)
+    err = perf - req
+    sc = scale_vector(length_scale)
+    u_max, c, cs, ok = np.zeros(3), np.full((3, 3), np.nan), np.full((3, 3), np.nan), np.zeros(3,
+                                                                                          bool)
+    for j in range(3):
+        on = (np.abs(req[:, j]) > 0) & (np.sum(req != 0, axis=1) == 1)
+        if not on.any():
+            continue
+        speed = np.abs(req[on, j])
+        ratio = np.abs(err[on]) / speed[:, None]  # (m, 3), units of e_i per unit of u_j
+        order = np.argsort(speed, kind="stable")
+        speed, ratio = speed[order], ratio[order]
+        running = (1 + margin) * np.maximum.accumulate(ratio, axis=0)
+        running = np.maximum(running, C_FLOOR * sc[j] / sc)
+        total = (running * sc[None, :] / sc[j]).sum(axis=1)
+        # judge each distinct speed at its last point, so both signs are in the max
+        last = np.searchsorted(speed, np.unique(speed), side="right") - 1
+        good = np.flatnonzero(np.cumprod(total[last] < 1.0))
+        if good.size == 0:
+            continue
+        k = int(last[good[-1]])
+        u_max[j] = speed[k]
+        c[:, j] = running[k]
+        cs[:, j] = running[k] * sc / sc[j]
+        ok[j] = True
+    return Constraint(u_max, c, cs, ok, float(margin), float(length_scale))
+
+
+@dataclass(frozen=True)
+class ErrorMapResult:
+    """A measured error map over one plane of requests, with the favoured-direction sweep.
+
+    Attributes:
+        plane: 'xy', 'x-theta' or 'y-theta'.
+        grid_a: requested values of the plane's first axis, (N,).
+        grid_b: requested values of the second axis, (N,).
+        requested: requested body velocity, (N, N, 3), [i, k] = (grid_a[i], grid_b[k]).
+        performed: performed body velocity, (N, N, 3), m/s, m/s, rad/s.
+        axis_requested: sweep along the favoured directions, (M, 3).
+        axis_performed: its performed velocities, (M, 3).
+        constraint: (3)-(4) from the sweep.
+        provenance: preset, seed, model hash, inverse-map date, timing.
+    """
+
+    plane: str
+    grid_a: np.ndarray
+    grid_b: np.ndarray
+    requested: np.ndarray
+    performed: np.ndarray
+    axis_requested: np.ndarray
+    axis_performed: np.ndarray
+    constraint: Constraint
+    provenance: dict
+
+    @property
+    def axes(self) -> tuple[Axis, Axis]:
+        """The plane's two axes."""
+        return PLANES[self.plane]
+
+    @property
+    def error(self) -> np.ndarray:
+        """The error performed - requested, (N, N, 3)."""
+        return self.performed - self.requested
+
+    @property
+    def axis_error(self) -> np.ndarray:
+        """The error along the favoured-direction sweep, (M, 3)."""
+        return self.axis_performed - self.axis_requested
+
+    @property
+    def u_max(self) -> np.ndarray:
+        """u^max of (3), (3,), m/s, m/s, rad/s."""
+        return self.constraint.u_max
+
+    @property
+    def c(self) -> np.ndarray:
+        """c_ij of (3), (3, 3), SI."""
+        return self.constraint.c
+
+    @property
+    def length_scale(self) -> float:
+        """L, m: rotation is compared with translation as the foot speed L * omega."""
+        return self.constraint.length_scale
+
+    def error_norm(self) -> np.ndarray:
+        """|e| with theta as the foot speed at L, (N, N), m/s."""
+        return np.linalg.norm(self.error * scale_vector(self.length_scale), axis=-1)
+
+    def save(self, path: str | os.PathLike) -> pathlib.Path:
+        """Write errormap.npz atomically (arrays plus a JSON header)."""
+        head = dict(format=FORMAT, version=VERSION, plane=self.plane,
+                    constraint=self.constraint.as_dict(), provenance=self.provenance)
+        arrays = dict(grid_a=self.grid_a, grid_b=self.grid_b, requested=self.requested,
+                      performed=self.performed, axis_requested=self.axis_requested,
+                      axis_performed=self.axis_performed, u_max=self.u_max, c=self.c,
+                      c_scaled=self.constraint.c_scaled, header=np.array(json.dumps(head)))
+        return atomic_savez(pathlib.Path(path), arrays)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> ErrorMapResult:
+        """Read an errormap.npz.
+
+        Raises:
+            UserError: missing, corrupt or foreign file.
+        """
+        path = pathlib.Path(path)
+        if not path.is_file():
+            raise UserError(f"error map {path} does not exist; make it with `stickslip errormap`")
+        keys = ("grid_a", "grid_b", "requested", "performed", "axis_requested",
+                "axis_performed", "u_max", "c", "c_scaled")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                head = json.loads(str(z["header"]))
+                d = {k: z[k] for k in keys}
+            if not isinstance(head, dict) or head.get("format") != FORMAT:
+                raise UserError(f"{path} is not a stickslip_mj error map")
+            if head.get("version") != VERSION:
+                raise UserError(f"{path} has error-map format version {head.get('version')!r}; "
+                                f"this build reads {VERSION}")
+            con = head["constraint"]
+            plane = head["plane"]
+            n, m = len(d["grid_a"]), len(d["axis_requested"])
+            ok = (plane in PLANES and d["requested"].shape == (n, len(d["grid_b"]), 3)
+                  and d["performed"].shape == d["requested"].shape
+                  and d["axis_performed"].shape == (m, 3) and d["c"].shape == (3, 3)
+                  and np.isfinite(d["performed"]).all())
+            if not ok:
+                raise UserError(f"error map {path} is corrupt: arrays misshapen or non-finite")
+            constraint = Constraint(d["u_max"], d["c"], d["c_scaled"],
+                                    np.array(con["exists"], bool), float(con["margin"]),
+                                    float(con["length_scale"]))
+        except UserError:
+            raise
+        except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError) as exc:
+            raise UserError(f"error map {path} is corrupt ({type(exc).__name__})") from None
+        return cls(plane, d["grid_a"], d["grid_b"], d["requested"], d["performed"],
+                   d["axis_requested"], d["axis_performed"], constraint,
+                   head.get("provenance", {}))
+
+
+def plane_requests(inverse: InverseMap, plane: str, n: int,
+                   span: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray,
+                                                                     np.ndarray]:
+    """The (N, N, 3) grid of requests over a plane, spanning +-span (default the limits).
+
+    Raises:
+        UserError: unknown plane, n < 2, or a span beyond the calibrated range.
+    """
+    if plane not in PLANES:
+        raise UserError(f"unknown plane {plane!r}; accepted: {', '.join(PLANES)}")
+    if int(n) != n or n < 2:
+        raise UserError(f"grid {n!r} is not accepted; give an integer >= 2")
+    ia, ib = (AXIS_ORDER.index(a) for a in PLANES[plane])
+    lim = inverse.u_limits
+    sa, sb = (lim[ia], lim[ib]) if span is None else (float(span[0]), float(span[1]))
+    for s, i in ((sa, ia), (sb, ib)):
+        if not (np.isfinite(s) and 0 < s <= lim[i] * (1 + 1e-12)):
+            raise UserError(f"span {s:g} for u_{AXIS_ORDER[i].value} is outside the calibrated "
+                            f"range (0, {lim[i]:.6g}]")
+    ga, gb = np.linspace(-sa, sa, int(n)), np.linspace(-sb, sb, int(n))
+    req = np.zeros((int(n), int(n), 3))
+    req[:, :, ia] = ga[:, None]
+    req[:, :, ib] = gb[None, :]
+    return ga, gb, req
+
+
+def measure_errormap(built: BuiltModel, inverse: InverseMap, plane: str, n: int, *,
+                     span: tuple[float, float] | None = None,
+                     axis_points: int = DEFAULT_AXIS_POINTS, margin: float = DEFAULT_MARGIN,
+                     nthread: int = 0, progress: Callable[[float], None] | None = None
+                     ) -> ErrorMapResult:
+    """Measure e(u) over an N x N plane of requests and along the favoured directions.
+
+    Args:
+        built: the physics model (the one ``inverse`` was calibrated on).
+        inverse: the inverse map.
+        plane: 'xy', 'x-theta' or 'y-theta'.
+        n: grid points per axis, >= 2.
+        span: half-widths of the plane (default the calibrated limits), SI.
+        axis_points: points per favoured half-direction for (3)-(4), >= 2.
+        margin: see :func:`favoured_constraint`.
+        nthread: worker threads (0: all cores).
+        progress: called with the share done.
+
+    Returns:
+        The map with u_max and c.
+    """
+    ga, gb, req = plane_requests(inverse, plane, n, span)
+    ax = axis_requests(inverse, axis_points)
+    flat = req.reshape(-1, 3)
+    perf = measure_errors(built, inverse, np.concatenate([flat, ax]), nthread=nthread,
+                          progress=progress)
+    nn = flat.shape[0]
+    con = favoured_constraint(ax, perf[nn:], length_scale=built.preset.robot.leg_radius,
+                              margin=margin)
+    p = built.preset
+    prov = dict(preset=p.name, seed=p.seed, model_hash=built.model_hash,
+                inverse_map_date=inverse.provenance.get("date"),
+                timing=dataclasses.asdict(inverse.calibration.timing))
+    return ErrorMapResult(plane, ga, gb, req, perf[:nn].reshape(req.shape), ax, perf[nn:], con,
+                          prov)

@@ -1,0 +1,106 @@
+"""Figures of measured error maps: |e| contours over a plane (Fig. 2), errors along x (Fig. 4)."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import tempfile
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from stickslip_mj.drive import AXIS_ORDER, Axis
+from stickslip_mj.errormap import ErrorMapResult
+
+
+def _axes(ax: Axes | None) -> Axes:
+    if ax is not None:
+        return ax
+    fig = Figure(figsize=(5.5, 4.5), layout="constrained")
+    return fig.add_subplot()
+
+
+def _unit(axis: Axis) -> tuple[float, str]:
+    return (1.0, "rad/s") if axis is Axis.THETA else (1e3, "mm/s")
+
+
+def plot_error_contours(result: ErrorMapResult, *, ax: Axes | None = None,
+                        levels: int | np.ndarray = 10) -> dict:
+    """Contour lines of |e| (mm/s; rotation as the foot speed at L) over the requested plane.
+
+    Args:
+        result: a measured error map.
+        ax: axes to draw on (default a new Figure's).
+        levels: number of contour levels or their values, mm/s.
+
+    Returns:
+        {'contour': QuadContourSet, 'labels': list of Text, 'ax': Axes}.
+    """
+    ax = _axes(ax)
+    a, b = result.axes
+    (fa, ua), (fb, ub) = _unit(a), _unit(b)
+    norm = result.error_norm() * 1e3
+    cs = ax.contour(result.grid_a * fa, result.grid_b * fb, norm.T, levels=levels,
+                    cmap="viridis")
+    labels = ax.clabel(cs, fmt="%.2g", fontsize=7)
+    ax.set_xlabel(f"requested u_{a.value} ({ua})")
+    ax.set_ylabel(f"requested u_{b.value} ({ub})")
+    ax.set_title(f"|e| (mm/s, theta at L = {result.length_scale * 1e3:g} mm), "
+                 f"{result.provenance.get('preset', '')}")
+    ax.axhline(0, color="0.7", lw=0.5)
+    ax.axvline(0, color="0.7", lw=0.5)
+    return dict(contour=cs, labels=labels, ax=ax)
+
+
+def plot_axis_errors(result: ErrorMapResult, *, axis: Axis = Axis.X, ax: Axes | None = None,
+                     ratio: float = 0.3) -> dict:
+    """Error components against u_axis when actuating along ``axis`` alone, with +-ratio*|u|.
+
+    Args:
+        result: a measured error map (its favoured-direction sweep is used).
+        axis: the actuated axis.
+        ax: axes to draw on (default a new Figure's).
+        ratio: slope of the bound lines (the paper's 0.3).
+
+    Returns:
+        {'errors': list of Line2D (e_x, e_y, L*e_theta), 'bounds': list of Line2D, 'ax': Axes}.
+    """
+    ax = _axes(ax)
+    j = AXIS_ORDER.index(axis)
+    req, err = result.axis_requested, result.axis_error
+    on = (req[:, j] != 0) & (np.count_nonzero(req, axis=1) == 1)
+    order = np.argsort(req[on, j])
+    u = req[on, j][order]
+    e = err[on][order] * np.array([1.0, 1.0, result.length_scale])
+    fu, uu = _unit(axis)
+    lines = []
+    for i, name in enumerate(("e_x", "e_y", "L e_theta")):
+        (ln,) = ax.plot(u * fu, e[:, i] * 1e3, marker="o", ms=3, label=name)
+        lines.append(ln)
+    span = np.array([u.min(), 0.0, u.max()])
+    scale = 1.0 if axis is not Axis.THETA else result.length_scale
+    bounds = [ax.plot(span * fu, s * ratio * np.abs(span) * scale * 1e3, "k--", lw=0.8,
+                      label=f"+-{ratio:g} |u_{axis.value}|" if s > 0 else None)[0]
+              for s in (1, -1)]
+    ax.set_xlabel(f"requested u_{axis.value} ({uu})")
+    ax.set_ylabel("velocity error (mm/s)")
+    ax.set_title(f"error when actuating in {axis.value}, {result.provenance.get('preset', '')}")
+    ax.legend(fontsize=8)
+    return dict(errors=lines, bounds=bounds, ax=ax)
+
+
+def save_figure(fig: Figure, path: str | os.PathLike) -> pathlib.Path:
+    """Write a figure through a temporary file in the same folder and a rename."""
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=120)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path

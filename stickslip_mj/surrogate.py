@@ -1,0 +1,91 @@
+"""A fast surrogate of the physics: the measured error map e(u) interpolated, for model (2).
+
+:class:`SurrogateError` takes one or more measured :class:`~stickslip_mj.errormap.ErrorMapResult`
+(planes xy, x-theta, y-theta of one robot) and is a deterministic callable ``e(u)``, ``(n, 3) ->
+(n, 3)`` (or ``(3,) -> (3,)``), body frame, SI, which ``controllers.kinematic.simulate`` accepts in
+place of the paper's random error model.
+
+A general u is composed from main effects and pairwise interactions (a second-order ANOVA
+decomposition):
+
+    e(u) = sum_a A_a(u_a) + sum_planes [P(u_a, u_b) - P(u_a, 0) - P(0, u_b) + P(0, 0)]
+
+where A_a is the error along favoured axis a (linear interpolation of the favoured-direction
+sweep, through e(0) = 0) and P is the plane's error, bilinear on its grid
+(``scipy.interpolate.RegularGridInterpolator``). Along a favoured direction every interaction
+term vanishes, so model (2) sees exactly the measured sweep; on a measured plane the sum returns
+that plane; three-way interactions (all three components non-zero) are neglected. A plane not
+given contributes no interaction. Requests beyond the measured range are held at its edge (no
+extrapolation).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.interpolate import RegularGridInterpolator
+
+from stickslip_mj.drive import AXIS_ORDER
+from stickslip_mj.errormap import ErrorMapResult
+from stickslip_mj.errors import UserError
+
+
+class SurrogateError:
+    """e(u) from measured error maps.
+
+    Args:
+        maps: one or more error maps of the same robot (distinct planes).
+
+    Raises:
+        UserError: no map, maps of different robots, or a plane given twice.
+    """
+
+    def __init__(self, maps: ErrorMapResult | Sequence[ErrorMapResult]):
+        maps = [maps] if isinstance(maps, ErrorMapResult) else list(maps)
+        if not maps:
+            raise UserError("the surrogate needs at least one error map")
+        keys = {(m.provenance.get("preset"), m.provenance.get("model_hash")) for m in maps}
+        if len(keys) > 1:
+            raise UserError(f"error maps of different robots cannot be combined: {sorted(keys)}")
+        planes = [m.plane for m in maps]
+        if len(set(planes)) != len(planes):
+            raise UserError(f"plane given twice among {planes}")
+        self.maps = tuple(maps)
+        self._axis = [self._axis_line(j) for j in range(3)]
+        self._planes = []
+        for m in maps:
+            ia, ib = (AXIS_ORDER.index(a) for a in m.axes)
+            interp = RegularGridInterpolator((m.grid_a, m.grid_b), m.error, method="linear")
+            lo = np.array([m.grid_a[0], m.grid_b[0]])
+            hi = np.array([m.grid_a[-1], m.grid_b[-1]])
+            self._planes.append((ia, ib, interp, lo, hi))
+
+    def _axis_line(self, j: int) -> tuple[np.ndarray, np.ndarray]:
+        req = np.concatenate([m.axis_requested for m in self.maps])
+        err = np.concatenate([m.axis_error for m in self.maps])
+        on = (req[:, j] != 0) & (np.count_nonzero(req, axis=1) == 1)
+        u = np.concatenate([[0.0], req[on, j]])
+        e = np.concatenate([np.zeros((1, 3)), err[on]])
+        u, idx = np.unique(u, return_index=True)  # duplicates across maps: keep the first
+        return u, e[idx]
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        """Body-frame error for requested body velocities, (n, 3) or (3,), SI."""
+        u = np.asarray(u, dtype=float)
+        flat = np.atleast_2d(u)
+        if flat.shape[-1] != 3 or flat.ndim != 2:
+            raise ValueError(f"u must have shape (n, 3) or (3,), got {u.shape}")
+        out = np.zeros_like(flat)
+        for j, (uj, ej) in enumerate(self._axis):
+            for i in range(3):
+                out[:, i] += np.interp(flat[:, j], uj, ej[:, i])
+        for ia, ib, interp, lo, hi in self._planes:
+            pa = np.clip(flat[:, [ia, ib]], lo, hi)
+            za = pa.copy()
+            za[:, 1] = np.clip(0.0, lo[1], hi[1])
+            zb = pa.copy()
+            zb[:, 0] = np.clip(0.0, lo[0], hi[0])
+            z0 = np.clip(np.zeros((1, 2)), lo, hi)
+            out += interp(pa) - interp(za) - interp(zb) + interp(z0)
+        return out.reshape(u.shape)
