@@ -194,17 +194,17 @@ def back_slip(traj: Trajectory, axis: Axis, frequency: float, t0: float = SOFT_S
         x = pos[:, k]
     else:
         x = w.pose[:, 2] - w.pose[0, 2]
-    cycle = np.floor((w.t - w.t[0]) * frequency).astype(int)
+    phase = (w.t - w.t[0]) * frequency
+    ncyc = int(np.floor(phase[-1] + 1e-9))  # complete cycles in the window
+    cycle = np.floor(phase + 1e-9).astype(int)
     drops = []
-    for c_ in range(cycle.max()):
+    for c_ in range(ncyc):
         seg = x[cycle == c_]
-        if seg.size < 3:
-            continue
         running_max = np.maximum.accumulate(seg)
         drops.append(float(np.max(running_max - seg)))
-    ncyc = max(1, cycle.max())
-    return BackSlip(np.array(drops), float((x[cycle == ncyc][0] - x[0]) / ncyc)
-                    if np.any(cycle == ncyc) else float("nan"))
+    end = np.searchsorted(phase, ncyc - 1e-9)
+    step = float((x[min(end, len(x) - 1)] - x[0]) / ncyc) if ncyc else float("nan")
+    return BackSlip(np.array(drops), step)
 
 
 @dataclass(frozen=True)

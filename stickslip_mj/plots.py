@@ -1,0 +1,96 @@
+"""Figures of physics runs (open-loop paths, laws); each takes result data and an optional Axes
+and returns the artists it drew. Nothing here calls pyplot or changes global state."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import tempfile
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from stickslip_mj.trajectory import Trajectory
+
+
+def new_axes(ax: Axes | None, **subplot_kw) -> Axes:
+    """``ax`` or the single Axes of a new Figure (not registered with pyplot)."""
+    if ax is not None:
+        return ax
+    fig = Figure(figsize=(6.0, 4.5), layout="constrained")
+    return fig.add_subplot(**subplot_kw)
+
+
+def plot_paths(trajs: Mapping[str, Trajectory], ax: Axes | None = None) -> list:
+    """Platform paths in the plane, mm, one line per labelled trajectory."""
+    ax = new_axes(ax)
+    artists = []
+    for label, tr in trajs.items():
+        (line,) = ax.plot(tr.pose[:, 0] * 1e3, tr.pose[:, 1] * 1e3, label=label)
+        artists.append(line)
+        artists.append(ax.plot(tr.pose[-1, 0] * 1e3, tr.pose[-1, 1] * 1e3, "o",
+                               color=line.get_color(), ms=3)[0])
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small")
+    return artists
+
+
+def plot_heading(trajs: Mapping[str, Trajectory], ax: Axes | None = None) -> list:
+    """Heading against time, one line per labelled trajectory."""
+    ax = new_axes(ax)
+    artists = [ax.plot(tr.t, np.degrees(tr.pose[:, 2]), label=label)[0]
+               for label, tr in trajs.items()]
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("theta [deg]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small")
+    return artists
+
+
+def plot_cycle_detail(tr: Trajectory, axis_index: int, t0: float, t1: float,
+                      ax: Axes | None = None) -> list:
+    """Body position along one axis and the tube deflections over a few drive cycles, um."""
+    ax = new_axes(ax)
+    w = tr.window(t0, t1)
+    x = (w.pose[:, axis_index] - w.pose[0, axis_index]) * 1e6
+    artists = [ax.plot((w.t - t0) * 1e3, x, label="body")[0]]
+    for j in range(0, 6, 2):
+        artists.append(ax.plot((w.t - t0) * 1e3, w.leg_deflection[:, j] * 1e6, lw=0.8,
+                               alpha=0.7, label=f"leg{j // 2} radial tip")[0])
+    ax.set_xlabel("t [ms]")
+    ax.set_ylabel("[um]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small")
+    return artists
+
+
+def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 130) -> pathlib.Path:
+    """Write a figure through a temporary file and a rename."""
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=dpi)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def axes_figure(trajs: Mapping[str, Trajectory], rot: Sequence[str]) -> Figure:
+    """The open-loop demo figure: paths of the translation drives, heading of the rotation ones."""
+    fig = Figure(figsize=(11.0, 4.5), layout="constrained")
+    a, b = fig.subplots(1, 2)
+    plot_paths({k: v for k, v in trajs.items() if k not in rot}, ax=a)
+    a.set_title("open-loop drive along +-x, +-y (150 V)")
+    plot_heading({k: v for k, v in trajs.items() if k in rot}, ax=b)
+    b.set_title("open-loop drive along +-theta (150 V)")
+    return fig

@@ -1,0 +1,56 @@
+"""``stickslip drive``: JSON summary, saved trajectory, and one-line refusals of bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from stickslip_mj.cli import main
+from stickslip_mj.trajectory import Trajectory
+
+SHORT = ["--soft-start", "0.005", "--settle", "0.0", "--duration", "0.005"]
+
+
+def test_json_summary_and_trajectory(tmp_path, capsys):
+    out = tmp_path / "run.npz"
+    rc = main(["drive", "--axis", "y", "--direction", "-", "--frequency", "800", "--amplitude",
+               "150", "--preset", "nominal", "--json", "--out", str(out), *SHORT])
+    assert rc == 0
+    s = json.loads(capsys.readouterr().out)
+    for key in ("velocity_world", "velocity_body", "step_per_cycle_m"):
+        assert key in s
+    assert len(s["velocity_body"]) == 3
+    assert s["velocity_body"][1] < 0  # driven along -y
+    tr = Trajectory.load(out)
+    assert tr.meta["axis"] == "y" and tr.meta["direction"] == -1
+    assert np.isfinite(tr.pose).all()
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--axis", "z"], "invalid choice: 'z'"),
+    (["--preset", "ideal"], "invalid choice: 'ideal'"),
+    (["--frequency", "nan"], "frequency nan"),
+    (["--frequency", "-5"], "frequency -5"),
+    (["--amplitude", "200"], "rated range 0..150 V"),
+    (["--duration", "0"], "duration 0.0"),
+    (["--duration", "-1"], "duration -1.0"),
+])
+def test_bad_input_is_one_line_and_nonzero(args, needle, tmp_path):
+    base = {"--axis": "x", "--frequency": "500", "--amplitude": "100", "--duration": "0.01",
+            "--preset": "nominal"}
+    for k, v in zip(args[::2], args[1::2]):
+        base[k] = v
+    out = tmp_path / "x.npz"
+    argv = [a for kv in base.items() for a in kv] + ["--out", str(out)]
+    r = subprocess.run([sys.executable, "-m", "stickslip_mj.cli", "drive", *argv],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert needle in lines[0]
+    assert "Traceback" not in r.stderr
+    assert not out.exists() and not list(tmp_path.iterdir())

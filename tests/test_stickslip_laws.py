@@ -1,0 +1,112 @@
+"""The stick-slip laws on short physics runs (the long tables are benchmarks/stickslip_laws.py).
+
+Tolerances come from the benchmark's measurements and the convergence study
+(benchmarks/convergence.py): the step per cycle varies by at most 7% over the 100-1400 Hz band
+(21.8-23.3 um, nominal) and by at most 1% between the default timestep and the finest one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stickslip_mj.drive import Axis, AxisCommand
+from stickslip_mj.laws import (
+    DriveSetting,
+    LinearFit,
+    back_slip,
+    flyback_threshold,
+    measure,
+    standstill_drift,
+)
+from stickslip_mj.sim import run_open_loop
+
+STEP_SPREAD = 0.07 + 0.01  # band spread of the step + numerical error, see module docstring
+
+
+@pytest.fixture(scope="module")
+def x_sweep(nominal):
+    fs = (300.0, 700.0, 1100.0)
+    return fs, measure(nominal, [DriveSetting.single(Axis.X, f, 150.0) for f in fs], nthread=2)
+
+
+def test_velocity_is_linear_in_frequency(x_sweep):
+    fs, res = x_sweep
+    v = np.array([r.velocity_body[0] for r in res])
+    # v = step * f with a step constant to STEP_SPREAD, so v/f agrees to that and the line fits.
+    steps = v / np.array(fs)
+    assert np.ptp(steps) / steps.mean() < STEP_SPREAD
+    assert LinearFit.of(np.array(fs), v).r2 >= 0.99
+
+
+def test_favoured_axis_moves_along_itself(x_sweep):
+    _, res = x_sweep
+    for r in res:
+        ux, uy, w = r.velocity_body
+        # Nominal robot, x drive: the lateral drift and the rotation (as foot arc at the 10 mm
+        # leg radius) stay under 2% of the speed (benchmark: 0.4% at 1200 Hz; the as-built
+        # robot's imperfections raise it).
+        assert abs(uy) < 0.02 * ux
+        assert abs(w) * 0.01 < 0.02 * ux
+
+
+def test_zero_step_amplitude_threshold(nominal):
+    # Below the closed-form bound A* = mu*N/(2*k*g) a flyback cannot break static friction, so
+    # the net step must vanish (< 2% of the full step); above the measured threshold (10 V,
+    # benchmark) the step grows monotonically with amplitude.
+    a_star = flyback_threshold(nominal)
+    amps = (0.8 * a_star, 30.0, 75.0, 150.0)
+    res = measure(nominal, [DriveSetting.single(Axis.X, 500.0, a) for a in amps], nthread=2)
+    steps = np.array([r.step_per_cycle for r in res])
+    assert abs(steps[0]) < 0.02 * steps[-1]
+    assert np.all(np.diff(steps[1:]) > 0)
+    assert steps[1] > 0.02 * steps[-1]
+
+
+def test_back_slip_is_visible_at_low_frequency_only(nominal):
+    # The flyback's reaction (friction mu*m*g plus the tips' inertia, ~0.6 mm/s of body speed
+    # per flyback at 150 V) reverses the body when the ramp speed is lower: at 10 Hz
+    # (0.22 mm/s) the body visibly steps back during each flyback; at 200 Hz (4.4 mm/s) it
+    # only slows down.
+    cases = {10.0: None, 200.0: None}
+    for f in cases:
+        (tr,) = run_open_loop(nominal, {Axis.X: AxisCommand.stepping(f, 150.0, 1)},
+                              0.03 + 2.0 / f, soft_start=0.03, record_every=2)
+        cases[f] = back_slip(tr, Axis.X, f, t0=0.03 + 1.0 / f)
+    assert cases[10.0].per_cycle.min() > 0.0
+    assert cases[200.0].per_cycle.max() == 0.0
+
+
+def test_top_speed_is_about_the_papers(nominal):
+    (r,) = measure(nominal, [DriveSetting.single(Axis.X, 1400.0, 150.0)])
+    # The paper's robot reaches 30 mm/s; our drive band tops out at 1.4 kHz. The paper quotes
+    # one significant figure, so "about" is +-20%.
+    assert r.velocity_body[0] == pytest.approx(0.030, rel=0.2)
+
+
+def test_mixed_channels_err_much_more_than_favoured_ones(as_built):
+    s = {"x": {Axis.X: AxisCommand.stepping(1200, 150, 1)},
+         "y": {Axis.Y: AxisCommand.stepping(840, 150, 1)},
+         "xy": {Axis.X: AxisCommand.stepping(1200, 150, 1),
+                Axis.Y: AxisCommand.stepping(840, 150, 1)}}
+    res = dict(zip(s, measure(as_built, [DriveSetting(tuple(c.items())) for c in s.values()],
+                              nthread=2)))
+    lever = np.array([1.0, 1.0, 0.01])  # theta as foot arc at the leg radius
+    vx, vy, vxy = (res[k].velocity_body * lever for k in ("x", "y", "xy"))
+    cross_x = np.linalg.norm(vx[1:]) / abs(vx[0])
+    cross_y = np.linalg.norm(vy[[0, 2]]) / abs(vy[1])
+    mixed = np.linalg.norm(vxy - (vx + vy)) / np.linalg.norm(vx + vy)
+    # Favoured axes: a few % of cross-axis motion from the as-built imperfections (5.2% and
+    # 3.2% measured), well inside the paper's Fig. 4 bound of 0.3 |u_x|. Mixed: the flybacks of
+    # one axis break the stick phase of the other and the sum clips at the rated voltage, so
+    # superposition fails by far more (16.6% measured; 12% on the nominal robot).
+    assert max(cross_x, cross_y) < 0.3
+    assert mixed > 3 * max(cross_x, cross_y)
+
+
+def test_standstill_drift_is_below_one_percent_of_a_step(nominal):
+    volts = np.array([100.0, -60.0, -40.0, 100.0, 80.0, 30.0])
+    dr = standstill_drift(nominal, volts, duration=1.0)
+    step = 22.0e-6  # the smallest full-amplitude step of the band (benchmark)
+    assert dr.displacement < 0.01 * step
+    assert dr.rotation * 0.01 < 0.01 * step
