@@ -254,17 +254,23 @@ class HalfMap:
         """Stepping frequency for a speed in [s_min, s_max], Hz."""
         return float(PchipInterpolator(self.speed, self.frequency)(speed))
 
-    def expected_error(self, speed: float) -> float:
-        """Along-axis error bound the calibration itself measured near ``speed`` (same units).
+    @property
+    def relative_accuracy(self) -> float:
+        """Relative along-axis accuracy the calibration itself measured, rho (1).
 
-        The sum of (a) the largest leave-one-out PCHIP residual of the two calibration points
-        bracketing ``speed`` (interpolating across twice the grid spacing; the error at the real
-        spacing is ~4x smaller for a smooth law, so this is conservative) and (b) their largest
-        half-window repeatability (the measured velocity's own spread in steady state).
+        The sum of (a) the largest relative leave-one-out PCHIP residual over the band (each
+        interior point predicted from the others: it holds the point's scatter about the smooth
+        law, the neighbours' scatter carried by the interpolant, and the curvature across twice
+        the grid spacing, so it bounds a new measurement against the interpolant) and (b) the
+        largest relative half-window repeatability over the band (the drift within a window).
+        The scatter comes from discrete slip events and does not vary smoothly with speed, so
+        the bound is taken over the whole band, relative to speed.
         """
-        k = int(np.clip(np.searchsorted(self.speed, speed), 1, len(self.speed) - 1))
-        sl = slice(k - 1, k + 1)
-        return float(self.loo[sl].max() + self.repeat[sl].max())
+        return float(np.max(self.loo / self.speed) + np.max(self.repeat / self.speed))
+
+    def expected_error(self, speed: float) -> float:
+        """Along-axis error bound for a request of ``speed`` in the band: rho * speed."""
+        return self.relative_accuracy * abs(float(speed))
 
 
 def _half_map(cal: Calibration, h: int) -> HalfMap:
@@ -314,6 +320,12 @@ class InverseMap:
     def mode_switch(self) -> np.ndarray:
         """|u| per axis below which the map scans instead of stepping, (3,)."""
         return np.array([max(self.half(a, 1).s_min, self.half(a, -1).s_min) for a in AXIS_ORDER])
+
+    @property
+    def relative_accuracy(self) -> np.ndarray:
+        """Per axis, the worse of the two half-directions' relative accuracy rho, (3,)."""
+        return np.array([max(self.half(a, 1).relative_accuracy,
+                             self.half(a, -1).relative_accuracy) for a in AXIS_ORDER])
 
     def commands(self, u: np.ndarray, *, saturate: bool = False) -> dict[Axis, AxisCommand]:
         """Axis commands for the requested body velocity.
@@ -384,7 +396,7 @@ class InverseMap:
             raise UserError(f"inverse map {path} does not exist; make it with `stickslip "
                             f"calibrate --preset {built.preset.name} --out {path}`")
         try:
-            with np.load(path, allow_pickle=False) as z:
+            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
                 prov = json.loads(str(z["header"]))
                 data = {k: z[k] for k in ("frequency", "velocity", "repeat", "scan_velocity")}
             if not isinstance(prov, dict) or prov.get("format") != FORMAT:

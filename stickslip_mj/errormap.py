@@ -7,15 +7,18 @@ is added: the Fig. 2 pattern (small error along the favoured axes, large in mixe
 where the superposed waveforms clip at the rated voltage) emerges from the contact physics.
 
 Conditions (3)-(4) are evaluated on a sweep along each favoured direction j (both signs, from
-the mode switch to the calibrated limit): with r_ij(u) = |e_i(u o sigma_j)| / |u_j| at the
-measured points, c_ij = (1 + margin) * max r_ij over the points with |u_j| <= u_j^max, and
-u_j^max is the largest measured speed for which sum_i c~_ij < 1. The units of c_ij are those of
-e_i over those of u_j (c_theta,x in rad/m, c_x,theta in m/rad); the sum in (4) is taken on the
-dimensionless c~_ij, with rotation converted to the foot speed at the leg radius L (10 mm):
-c~_theta,x = L c_theta,x, c~_x,theta = c_x,theta / L. The margin (default 10 %) covers the speeds
-between the measured points and the measurement's repeatability. Where even the lowest measured
+the mode switch to the calibrated limit) together with the calibration's own runs (see
+:func:`calibration_points`): with r_ij(u) = (|e_i(u o sigma_j)| + s_i) / |u_j| at the measured
+points (s_i: the measurement's half-window spread, its own uncertainty), c_ij = (1 + margin) *
+max r_ij over the points with |u_j| <= u_j^max, and u_j^max is the largest measured speed for
+which sum_i c~_ij < 1. The units of c_ij are those of e_i over those of u_j (c_theta,x in rad/m,
+c_x,theta in m/rad); the sum in (4) is taken on the dimensionless c~_ij, with rotation converted
+to the foot speed at the leg radius L (10 mm): c~_theta,x = L c_theta,x, c~_x,theta = c_x,theta
+/ L. The margin (default 10 %) covers the speeds between the measured points; the along-axis
+c_jj is at least (1 + margin) rho_j, the calibration's own relative accuracy (between
+calibration points the along-axis error is known only to that). Where even the lowest measured
 speed breaks (4), u_j^max = 0 and c_:j is NaN: no such bound exists. A c that would be 0 is
-floored at C_FLOOR (4) needs c > 0.
+floored at C_FLOOR: (4) needs c > 0.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stickslip_mj.calibration import InverseMap, Timing, measure
+from stickslip_mj.calibration import InverseMap, Measured, Timing, measure
 from stickslip_mj.drive import AXIS_ORDER, Axis
 from stickslip_mj.errors import UserError
 from stickslip_mj.model import BuiltModel
@@ -48,6 +51,14 @@ C_FLOOR = 1e-6
 def measure_errors(built: BuiltModel, inverse: InverseMap, u: np.ndarray, *,
                    timing: Timing | None = None, nthread: int = 0,
                    progress: Callable[[float], None] | None = None) -> np.ndarray:
+    """Performed steady body velocity per requested u, (n, 3); see :func:`measure_requests`."""
+    return measure_requests(built, inverse, u, timing=timing, nthread=nthread,
+                            progress=progress).velocity
+
+
+def measure_requests(built: BuiltModel, inverse: InverseMap, u: np.ndarray, *,
+                     timing: Timing | None = None, nthread: int = 0,
+                     progress: Callable[[float], None] | None = None) -> Measured:
     """Performed steady body velocity for each requested u, through the inverse map.
 
     Args:
@@ -59,13 +70,12 @@ def measure_errors(built: BuiltModel, inverse: InverseMap, u: np.ndarray, *,
         progress: called with the share done.
 
     Returns:
-        Performed body velocities, (n, 3).
+        Performed body velocities and their half-window spread, (n, 3) each.
     """
     u = np.atleast_2d(np.asarray(u, dtype=float))
     cmds = [inverse.commands(row) for row in u]
-    m = measure(built, cmds, timing=timing or inverse.calibration.timing, nthread=nthread,
-                progress=progress)
-    return m.velocity
+    return measure(built, cmds, timing=timing or inverse.calibration.timing, nthread=nthread,
+                   progress=progress)
 
 
 def axis_requests(inverse: InverseMap, points: int = DEFAULT_AXIS_POINTS) -> np.ndarray:
@@ -81,6 +91,30 @@ def axis_requests(inverse: InverseMap, points: int = DEFAULT_AXIS_POINTS) -> np.
                 r[j] = sign * s
                 rows.append(r)
     return np.array(rows)
+
+
+def calibration_points(inverse: InverseMap) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The calibration's own runs as favoured-direction error data, (6*N, 3) arrays.
+
+    Returns (requested, performed, spread).
+
+    Each calibration run is the map's command for its own speed (PCHIP interpolates), so it is
+    a measurement of e(u o sigma_j) at that speed, with the along-axis error zero by
+    construction; its cross-axis velocities sample c_ij on the calibration's denser grid.
+    """
+    cal = inverse.calibration
+    req, perf, spread = [], [], []
+    for h, hm in enumerate(inverse.halves):
+        j = AXIS_ORDER.index(hm.axis)
+        k = len(hm.speed)
+        r = np.zeros((k, 3))
+        r[:, j] = hm.sign * hm.speed
+        v = cal.velocity[h, :k].copy()
+        v[:, j] = r[:, j]
+        req.append(r)
+        perf.append(v)
+        spread.append(cal.repeat[h, :k])
+    return np.concatenate(req), np.concatenate(perf), np.concatenate(spread)
 
 
 def scale_vector(length_scale: float) -> np.ndarray:
@@ -120,7 +154,9 @@ class Constraint:
 
 
 def favoured_constraint(requested: np.ndarray, performed: np.ndarray, *, length_scale: float,
-                        margin: float = DEFAULT_MARGIN) -> Constraint:
+                        margin: float = DEFAULT_MARGIN,
+                        accuracy: np.ndarray | None = None,
+                        spread: np.ndarray | None = None) -> Constraint:
     """u_j^max and c_ij of (3)-(4) from measurements along the favoured directions.
 
     Args:
@@ -128,12 +164,19 @@ def favoured_constraint(requested: np.ndarray, performed: np.ndarray, *, length_
         performed: the performed velocities, (n, 3).
         length_scale: L for the dimensionless sum, m.
         margin: c_ij = (1 + margin) * the largest measured ratio.
+        accuracy: the calibration's relative along-axis accuracy rho_j, (3,); c_jj is at least
+            (1 + margin) * rho_j, since between calibration points the along-axis error is
+            only known to that accuracy (default none).
+        spread: the measurement's half-window spread per point, (n, 3); the ratio is taken of
+            |e_i| + spread_i, the error with its measured uncertainty (default none).
 
     Returns:
         The constraint (see the module docstring).
     """
     req, perf = np.asarray(requested, float), np.asarray(performed, float)
-    err = perf - req
+    err = np.abs(perf - req)
+    if spread is not None:
+        err = err + np.abs(np.asarray(spread, float))
     sc = scale_vector(length_scale)
     u_max, c, cs, ok = np.zeros(3), np.full((3, 3), np.nan), np.full((3, 3), np.nan), np.zeros(3,
                                                                                           bool)
@@ -142,11 +185,13 @@ def favoured_constraint(requested: np.ndarray, performed: np.ndarray, *, length_
         if not on.any():
             continue
         speed = np.abs(req[on, j])
-        ratio = np.abs(err[on]) / speed[:, None]  # (m, 3), units of e_i per unit of u_j
+        ratio = err[on] / speed[:, None]  # (m, 3), units of e_i per unit of u_j
         order = np.argsort(speed, kind="stable")
         speed, ratio = speed[order], ratio[order]
         running = (1 + margin) * np.maximum.accumulate(ratio, axis=0)
         running = np.maximum(running, C_FLOOR * sc[j] / sc)
+        if accuracy is not None:
+            running[:, j] = np.maximum(running[:, j], (1 + margin) * float(accuracy[j]))
         total = (running * sc[None, :] / sc[j]).sum(axis=1)
         # judge each distinct speed at its last point, so both signs are in the max
         last = np.searchsorted(speed, np.unique(speed), side="right") - 1
@@ -173,6 +218,7 @@ class ErrorMapResult:
         performed: performed body velocity, (N, N, 3), m/s, m/s, rad/s.
         axis_requested: sweep along the favoured directions, (M, 3).
         axis_performed: its performed velocities, (M, 3).
+        axis_spread: their half-window spread, (M, 3).
         constraint: (3)-(4) from the sweep.
         provenance: preset, seed, model hash, inverse-map date, timing.
     """
@@ -184,6 +230,7 @@ class ErrorMapResult:
     performed: np.ndarray
     axis_requested: np.ndarray
     axis_performed: np.ndarray
+    axis_spread: np.ndarray
     constraint: Constraint
     provenance: dict
 
@@ -217,9 +264,17 @@ class ErrorMapResult:
         """L, m: rotation is compared with translation as the foot speed L * omega."""
         return self.constraint.length_scale
 
-    def error_norm(self) -> np.ndarray:
-        """|e| with theta as the foot speed at L, (N, N), m/s."""
-        return np.linalg.norm(self.error * scale_vector(self.length_scale), axis=-1)
+    def error_norm(self, *, plane_only: bool = False) -> np.ndarray:
+        """|e| with theta as the foot speed at L, (N, N), m/s.
+
+        Args:
+            plane_only: only the plane's two components (the error in the plane of the
+                request, as in Fig. 2), not all three.
+        """
+        e = self.error * scale_vector(self.length_scale)
+        if plane_only:
+            e = e[..., [AXIS_ORDER.index(a) for a in self.axes]]
+        return np.linalg.norm(e, axis=-1)
 
     def save(self, path: str | os.PathLike) -> pathlib.Path:
         """Write errormap.npz atomically (arrays plus a JSON header)."""
@@ -227,7 +282,8 @@ class ErrorMapResult:
                     constraint=self.constraint.as_dict(), provenance=self.provenance)
         arrays = dict(grid_a=self.grid_a, grid_b=self.grid_b, requested=self.requested,
                       performed=self.performed, axis_requested=self.axis_requested,
-                      axis_performed=self.axis_performed, u_max=self.u_max, c=self.c,
+                      axis_performed=self.axis_performed, axis_spread=self.axis_spread,
+                      u_max=self.u_max, c=self.c,
                       c_scaled=self.constraint.c_scaled, header=np.array(json.dumps(head)))
         return atomic_savez(pathlib.Path(path), arrays)
 
@@ -242,9 +298,9 @@ class ErrorMapResult:
         if not path.is_file():
             raise UserError(f"error map {path} does not exist; make it with `stickslip errormap`")
         keys = ("grid_a", "grid_b", "requested", "performed", "axis_requested",
-                "axis_performed", "u_max", "c", "c_scaled")
+                "axis_performed", "axis_spread", "u_max", "c", "c_scaled")
         try:
-            with np.load(path, allow_pickle=False) as z:
+            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
                 head = json.loads(str(z["header"]))
                 d = {k: z[k] for k in keys}
             if not isinstance(head, dict) or head.get("format") != FORMAT:
@@ -257,7 +313,8 @@ class ErrorMapResult:
             n, m = len(d["grid_a"]), len(d["axis_requested"])
             ok = (plane in PLANES and d["requested"].shape == (n, len(d["grid_b"]), 3)
                   and d["performed"].shape == d["requested"].shape
-                  and d["axis_performed"].shape == (m, 3) and d["c"].shape == (3, 3)
+                  and d["axis_performed"].shape == (m, 3) and d["axis_spread"].shape == (m, 3)
+                  and d["c"].shape == (3, 3)
                   and np.isfinite(d["performed"]).all())
             if not ok:
                 raise UserError(f"error map {path} is corrupt: arrays misshapen or non-finite")
@@ -269,7 +326,7 @@ class ErrorMapResult:
         except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError) as exc:
             raise UserError(f"error map {path} is corrupt ({type(exc).__name__})") from None
         return cls(plane, d["grid_a"], d["grid_b"], d["requested"], d["performed"],
-                   d["axis_requested"], d["axis_performed"], constraint,
+                   d["axis_requested"], d["axis_performed"], d["axis_spread"], constraint,
                    head.get("provenance", {}))
 
 
@@ -323,14 +380,18 @@ def measure_errormap(built: BuiltModel, inverse: InverseMap, plane: str, n: int,
     ga, gb, req = plane_requests(inverse, plane, n, span)
     ax = axis_requests(inverse, axis_points)
     flat = req.reshape(-1, 3)
-    perf = measure_errors(built, inverse, np.concatenate([flat, ax]), nthread=nthread,
-                          progress=progress)
+    meas = measure_requests(built, inverse, np.concatenate([flat, ax]), nthread=nthread,
+                            progress=progress)
+    perf = meas.velocity
     nn = flat.shape[0]
-    con = favoured_constraint(ax, perf[nn:], length_scale=built.preset.robot.leg_radius,
-                              margin=margin)
+    creq, cperf, cspread = calibration_points(inverse)
+    con = favoured_constraint(np.concatenate([ax, creq]), np.concatenate([perf[nn:], cperf]),
+                              length_scale=built.preset.robot.leg_radius, margin=margin,
+                              accuracy=inverse.relative_accuracy,
+                              spread=np.concatenate([meas.repeat[nn:], cspread]))
     p = built.preset
     prov = dict(preset=p.name, seed=p.seed, model_hash=built.model_hash,
                 inverse_map_date=inverse.provenance.get("date"),
                 timing=dataclasses.asdict(inverse.calibration.timing))
-    return ErrorMapResult(plane, ga, gb, req, perf[:nn].reshape(req.shape), ax, perf[nn:], con,
-                          prov)
+    return ErrorMapResult(plane, ga, gb, req, perf[:nn].reshape(req.shape), ax, perf[nn:],
+                          meas.repeat[nn:], con, prov)

@@ -26,13 +26,15 @@ def _unit(axis: Axis) -> tuple[float, str]:
 
 
 def plot_error_contours(result: ErrorMapResult, *, ax: Axes | None = None,
-                        levels: int | np.ndarray = 10) -> dict:
+                        levels: int | np.ndarray = 10, plane_only: bool = True) -> dict:
     """Contour lines of |e| (mm/s; rotation as the foot speed at L) over the requested plane.
 
     Args:
         result: a measured error map.
         ax: axes to draw on (default a new Figure's).
         levels: number of contour levels or their values, mm/s.
+        plane_only: the error in the plane of the request (Fig. 2: for xy, |(e_x, e_y)|), or
+            all three components.
 
     Returns:
         {'contour': QuadContourSet, 'labels': list of Text, 'ax': Axes}.
@@ -40,14 +42,15 @@ def plot_error_contours(result: ErrorMapResult, *, ax: Axes | None = None,
     ax = _axes(ax)
     a, b = result.axes
     (fa, ua), (fb, ub) = _unit(a), _unit(b)
-    norm = result.error_norm() * 1e3
+    norm = result.error_norm(plane_only=plane_only) * 1e3
     cs = ax.contour(result.grid_a * fa, result.grid_b * fb, norm.T, levels=levels,
                     cmap="viridis")
     labels = ax.clabel(cs, fmt="%.2g", fontsize=7)
     ax.set_xlabel(f"requested u_{a.value} ({ua})")
     ax.set_ylabel(f"requested u_{b.value} ({ub})")
-    ax.set_title(f"|e| (mm/s, theta at L = {result.length_scale * 1e3:g} mm), "
-                 f"{result.provenance.get('preset', '')}")
+    which = f"(e_{a.value}, e_{b.value})" if plane_only else "e"
+    ax.set_title(f"|{which}| (mm/s, theta at L = {result.length_scale * 1e3:g} mm), "
+                 f"{result.provenance.get('preset', '')}", fontsize=9)
     ax.axhline(0, color="0.7", lw=0.5)
     ax.axvline(0, color="0.7", lw=0.5)
     return dict(contour=cs, labels=labels, ax=ax)
