@@ -59,6 +59,7 @@ DEFAULT_GRID = 10
 # Scanning calibration rate: the level must stay inside the stroke for the whole run
 # (rate * (soft_start / 2 + settle + window) = 1000 * 0.095 = 95 V < 150 V).
 SCAN_RATE = 1000.0
+BATCH = 48  # runs per batched call (memory of the recorded states)
 
 
 @dataclass(frozen=True)
@@ -129,15 +130,28 @@ def measure(models: BuiltModel | Sequence[BuiltModel], commands: Sequence[dict[A
         The velocities and their half-window repeatability, (n, 3) each.
     """
     nthread = nthread or (os.cpu_count() or 1)
-    trajs = run_open_loop(models, list(commands), timing.duration, soft_start=timing.soft_start,
-                          nthread=nthread, progress=progress)
-    vel = np.empty((len(trajs), 3))
-    rep = np.empty((len(trajs), 3))
-    for i, (cmds, tr) in enumerate(zip(commands, trajs, strict=True)):
-        t0, tm = _window_start(cmds, timing)
-        vel[i] = tr.window(t0, None).mean_velocity_body()
-        rep[i] = np.abs(tr.window(t0, tm).mean_velocity_body()
-                        - tr.window(tm, None).mean_velocity_body())
+    commands = list(commands)
+    n = len(commands)
+    per_model = not isinstance(models, BuiltModel)
+    vel = np.empty((n, 3))
+    rep = np.empty((n, 3))
+    # Batches of BATCH runs bound the memory of the recorded states (~15 MB per 110 ms run);
+    # every run is independent, so the batch size does not change any result.
+    for lo in range(0, n, BATCH):
+        hi = min(n, lo + BATCH)
+        sub = list(models)[lo:hi] if per_model else models
+
+        def part(share: float, lo: int = lo, hi: int = hi) -> None:
+            if progress is not None:
+                progress((lo + share * (hi - lo)) / n)
+
+        trajs = run_open_loop(sub, commands[lo:hi], timing.duration,
+                              soft_start=timing.soft_start, nthread=nthread, progress=part)
+        for i, (cmds, tr) in enumerate(zip(commands[lo:hi], trajs, strict=True), start=lo):
+            t0, tm = _window_start(cmds, timing)
+            vel[i] = tr.window(t0, None).mean_velocity_body()
+            rep[i] = np.abs(tr.window(t0, tm).mean_velocity_body()
+                            - tr.window(tm, None).mean_velocity_body())
     return Measured(vel, rep)
 
 

@@ -103,10 +103,11 @@ def calibration_points(inverse: InverseMap) -> tuple[np.ndarray, np.ndarray, np.
     construction; its cross-axis velocities sample c_ij on the calibration's denser grid.
     """
     cal = inverse.calibration
+    lim = inverse.u_limits
     req, perf, spread = [], [], []
     for h, hm in enumerate(inverse.halves):
         j = AXIS_ORDER.index(hm.axis)
-        k = len(hm.speed)
+        k = int(np.sum(hm.speed <= lim[j]))  # only speeds the map accepts in both signs
         r = np.zeros((k, 3))
         r[:, j] = hm.sign * hm.speed
         v = cal.velocity[h, :k].copy()

@@ -159,3 +159,15 @@ def test_cli_bad_input_is_one_line(tmp_path):
         assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
     assert not list(tmp_path.iterdir())
 
+
+
+def test_batching_does_not_change_results(built, inv, monkeypatch):
+    # Runs are independent: measuring in batches of one gives bit-identical velocities.
+    import stickslip_mj.calibration as calmod
+
+    t = calmod.Timing(soft_start=0.002, settle=0.0, window=0.004)
+    cmds = [inv.commands(np.array([0.01, 0, 0])), inv.commands(np.array([0, -0.02, 0.5]))]
+    together = measure(built, cmds, timing=t, nthread=2)
+    monkeypatch.setattr(calmod, "BATCH", 1)
+    apart = measure(built, cmds, timing=t, nthread=2)
+    np.testing.assert_array_equal(together.velocity, apart.velocity)
