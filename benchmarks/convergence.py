@@ -1,5 +1,6 @@
-"""Numerical convergence of the stick-slip step: timestep, contact time constant, impratio,
-no-slip iterations and solver tolerance, one at a time around the defaults.
+"""Numerical convergence of the stick-slip step, one setting at a time around the defaults.
+
+The settings: timestep, contact time constant, impratio, no-slip iterations, solver tolerance.
 
 For each setting the step per cycle is measured for three drives (x at 600 Hz and 1000 Hz,
 theta at 600 Hz, all at 150 V, nominal robot) and compared with the finest value of that

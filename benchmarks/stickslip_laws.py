@@ -45,7 +45,8 @@ def main() -> None:
           f"{r.tip_resonance_hz:.0f} Hz, body-on-legs mode {r.body_resonance_hz:.0f} Hz")
 
     print("\n1. velocity against frequency, 150 V")
-    print(f"{'axis':>6s} | {'f [Hz]':>7s} | {'v [mm/s or rad/s]':>18s} | {'step [um or mrad]':>18s}")
+    print(f"{'axis':>6s} | {'f [Hz]':>7s} | {'v [mm/s or rad/s]':>18s} | "
+          f"{'step [um or mrad]':>18s}")
     for axis in (Axis.X, Axis.Y, Axis.THETA):
         sw = frequency_sweep(built, axis, BAND + ROLLOFF, 150.0, nthread=2)
         k = 1.0 if axis is Axis.THETA else 1e3
@@ -56,7 +57,8 @@ def main() -> None:
         fit = LinearFit.of(sw.frequency[band], sw.velocity[band])
         print(f"{axis.value:>6s}   band {BAND[0]}-{BAND[-1]} Hz: slope {fit.slope * k * 1e3:.4f} "
               f"(um or mrad per cycle), R^2 = {fit.r2:.5f}; top of band "
-              f"{sw.velocity[band][-1] * k:.3f}, best in roll-off {sw.velocity[~band].max() * k:.3f}")
+              f"{sw.velocity[band][-1] * k:.3f}, "
+              f"best in roll-off {sw.velocity[~band].max() * k:.3f}")
 
     print("\n2. step per cycle against amplitude, x at 500 Hz")
     amps = (1, 2, 3, 4, 5, 6, 8, 10, 15, 20, 30, 50, 75, 100, 125, 150)

@@ -124,6 +124,13 @@ class FavouredController:
         a: Saturation constant of eq. (5) in 1/m (> 0); below ``|g| ~ a`` the law is linear.
         argmax: Axis selection rule.
         shaping: Potential descended (phi, or -log(1 - phi)).
+        hysteresis: h >= 1. When the previous axis is given to :meth:`commands`, its score is
+            multiplied by h before the argmax, so the law keeps an axis until another one is
+            h times better. h = 1 is the paper's law. The proof of Proposition 1 carries over
+            with the chosen axis only satisfying h |g_j| w_j >= |g_i| w_i: the bound becomes
+            V' <= -u_j |g_j| / (a + |g_j|) * |g_j| (1 - h sum_i c_ij), so (4) tightens to
+            sum_i c_ij < 1 / h. A drive whose axis changes cost a start-up transient (the
+            physics model's: the body accelerates at most mu*g) needs h > 1 not to chatter.
     """
 
     nav: NavigationFunction
@@ -131,11 +138,14 @@ class FavouredController:
     a: float = 1.0
     argmax: Argmax = Argmax.RATE
     shaping: Shaping = Shaping.NONE
+    hysteresis: float = 1.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "u_max", _check_limits(self.u_max, self.a))
         object.__setattr__(self, "argmax", Argmax(self.argmax))
         object.__setattr__(self, "shaping", Shaping(self.shaping))
+        if not (np.isfinite(self.hysteresis) and self.hysteresis >= 1.0):
+            raise ScenarioError(f"hysteresis must be >= 1, got {self.hysteresis}")
 
     @property
     def a_vec(self) -> np.ndarray:
@@ -146,11 +156,20 @@ class FavouredController:
         """Linear decay rates ``lambda_i`` (1/s) of each axis near the goal, shape ``(3,)``."""
         return self.u_max * self.nav.goal_hessian() / self.a_vec
 
-    def commands(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Vectorised law for poses ``(n, 3)``: body velocities ``(n, 3)`` and axes ``(n,)``."""
+    def commands(self, q: np.ndarray, previous: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """Vectorised law for poses ``(n, 3)``: body velocities ``(n, 3)`` and axes ``(n,)``.
+
+        ``previous`` (n,) are the axes chosen last time (-1 or None: no preference); with
+        ``hysteresis`` > 1 they are kept unless another axis scores h times higher.
+        """
         q = np.atleast_2d(np.asarray(q, dtype=float))
         g = body_gradient(self.nav, q, self.shaping)
         score = np.abs(g) * (self.u_max if self.argmax is Argmax.RATE else 1.0)
+        if previous is not None and self.hysteresis > 1.0:
+            prev = np.broadcast_to(np.asarray(previous, dtype=int), (len(q),))
+            rows = np.flatnonzero(prev >= 0)
+            score[rows, prev[rows]] *= self.hysteresis
         j = np.argmax(score, axis=1)
         rows = np.arange(len(q))
         gj = g[rows, j]

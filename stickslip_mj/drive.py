@@ -59,6 +59,9 @@ class AxisCommand:
         amplitude: sawtooth peak voltage A, V, 0 <= A <= rated (stepping).
         direction: +1 moves the body along +axis, -1 along -axis (stepping).
         rate: level rate in scanning mode, V/s; positive moves the body along +axis.
+        recenter: scanning only: when the level reaches the end of the stroke, fly back to the
+            other end at the slew rate (one step) and go on scanning, instead of holding there.
+            A closed loop sets it, so that a long slow request never stalls at the rail.
     """
 
     mode: Mode = Mode.STEPPING
@@ -66,6 +69,7 @@ class AxisCommand:
     amplitude: float = 0.0
     direction: int = 1
     rate: float = 0.0
+    recenter: bool = False
 
     @staticmethod
     def stepping(frequency: float, amplitude: float, direction: int = 1) -> AxisCommand:
@@ -73,16 +77,16 @@ class AxisCommand:
         return AxisCommand(Mode.STEPPING, float(frequency), float(amplitude), int(direction))
 
     @staticmethod
-    def scanning(rate: float) -> AxisCommand:
+    def scanning(rate: float, *, recenter: bool = False) -> AxisCommand:
         """A scanning command: the level moves at ``rate`` V/s within the stroke."""
-        return AxisCommand(Mode.SCANNING, rate=float(rate))
+        return AxisCommand(Mode.SCANNING, rate=float(rate), recenter=recenter)
 
 
 IDLE = AxisCommand()
 
 
 def axis_weights(robot: Robot) -> np.ndarray:
-    """Channel weights of each axis, (3 axes, 6 channels), channels leg0_radial, leg0_tangential, ...
+    """Channel weights of each axis, (3 axes, 6 channels: leg0_radial, leg0_tangential, ...).
 
     A leg at angle a about the platform centre has radial axis (cos a, sin a) and tangential axis
     (-sin a, cos a). Body x is (cos a, -sin a) in those axes, body y (sin a, cos a), and a
@@ -128,6 +132,7 @@ class _AxisState:
     level: float = 0.0  # V, the axis value before weighting (signed as the ramp moves)
     stepping: bool = False  # whether the last chunk was a sawtooth
     ramp: float = 1.0  # ramp share of the period of the last sawtooth chunk
+    target: float | None = None  # level a re-centring flyback is heading for
 
 
 class Drive:
@@ -176,11 +181,13 @@ class Drive:
     def _advance(self, st: _AxisState, cmd: AxisCommand, nstep: int, dt: float) -> np.ndarray:
         if cmd.mode is Mode.SCANNING or cmd.frequency == 0.0 or cmd.amplitude == 0.0:
             rate = cmd.rate if cmd.mode is Mode.SCANNING else 0.0
+            st.stepping = False
+            if cmd.recenter or st.target is not None:
+                return self._scan_recentring(st, rate, nstep, dt)
             # The level moves the tips opposite to the body: +rate (body +axis) lowers it.
             values = st.level - rate * dt * np.arange(1, nstep + 1)
             np.clip(values, -self.rated, self.rated, out=values)
             st.level = float(values[-1])
-            st.stepping = False
             return values
         amp = cmd.amplitude
         fly = min(flyback_time(amp, self.amplifier) * cmd.frequency,
@@ -205,6 +212,38 @@ class Drive:
         st.phase = float(np.mod(phase[-1], 1.0))
         st.level = float(values[-1])
         return values
+
+
+    def _scan_recentring(self, st: _AxisState, rate: float, nstep: int, dt: float
+                         ) -> np.ndarray:
+        """Scan at ``rate``; at the end of the stroke fly back to the other end and go on."""
+        out = np.empty(nstep)
+        rail, slew = self.rated, self.amplifier.slew_rate
+        i = 0
+        while i < nstep:
+            left = nstep - i
+            if st.target is not None:
+                gap = st.target - st.level
+                need = int(np.ceil(abs(gap) / (slew * dt) - 1e-12))
+                m = min(need, left)
+                seg = st.level + np.sign(gap) * slew * dt * np.arange(1, m + 1)
+                if m == need:
+                    seg[-1] = st.target
+                    st.target = None
+            elif rate == 0.0:
+                m, seg = left, np.full(left, st.level)
+            else:
+                end = -rail if rate > 0 else rail  # +rate lowers the level
+                need = int(np.floor(abs(end - st.level) / (abs(rate) * dt) + 1e-12))
+                m = min(max(need, 1), left)
+                seg = st.level - rate * dt * np.arange(1, m + 1)
+                np.clip(seg, -rail, rail, out=seg)
+                if m >= need:
+                    st.target = -end
+            out[i:i + m] = seg
+            st.level = float(seg[-1])
+            i += m
+        return out
 
 
 def soft_start(t: np.ndarray, t_ramp: float) -> np.ndarray:

@@ -1,5 +1,6 @@
-"""Measurements of the stick-slip laws on the physics model: step per cycle, frequency and
-amplitude sweeps, back-slip, cross-axis error, standstill drift.
+"""Measurements of the stick-slip laws on the physics model.
+
+Step per cycle, frequency and amplitude sweeps, back-slip, cross-axis error, standstill drift.
 
 Each function runs open-loop episodes (batched, C speed) and returns a frozen result; the
 benchmark ``benchmarks/stickslip_laws.py`` prints them as tables and the tests check them on
@@ -122,8 +123,7 @@ class FrequencySweep:
 
 def frequency_sweep(model: BuiltModel, axis: Axis, frequencies: Sequence[float],
                     amplitude: float, *, nthread: int = 1, **kw) -> FrequencySweep:
-    """Measure the velocity along ``axis`` at each frequency and fit a line through the origin
-    region (all points given)."""
+    """Measure the velocity along ``axis`` at each frequency and fit a line through them."""
     res = measure(model, [DriveSetting.single(axis, f, amplitude) for f in frequencies],
                   nthread=nthread, **kw)
     k = AXIS_ORDER.index(axis)
@@ -182,8 +182,11 @@ class BackSlip:
 
 def back_slip(traj: Trajectory, axis: Axis, frequency: float, t0: float = SOFT_START
               ) -> BackSlip:
-    """Largest drop of the body's position along ``axis`` (in the body frame at t0) within each
-    drive cycle after ``t0``; a positive value is motion against the drive direction."""
+    """Largest backward excursion along ``axis`` within each complete drive cycle after ``t0``.
+
+    Positions are taken in the body frame at ``t0``; a positive value is motion against the
+    drive direction.
+    """
     w = traj.window(t0, None)
     k = AXIS_ORDER.index(axis)
     if k < 2:

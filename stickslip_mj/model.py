@@ -46,7 +46,7 @@ class BuiltModel:
         return np.array([self.model.actuator(n).id for n in CHANNELS])
 
     def qpos_address(self, joint: str) -> int:
-        """qpos address of a joint, by name."""
+        """Address in qpos of a joint, by name."""
         return int(self.model.jnt_qposadr[self.model.joint(joint).id])
 
 
@@ -96,7 +96,8 @@ def apply_preset(spec: mujoco.MjSpec, preset: Preset) -> None:
     plat.ipos = list(imp.com_offset)
     legs = robot.leg_positions()
     for i in LEGS:
-        _element(spec.body, "body", f"leg{i}").pos = [legs[i, 0], legs[i, 1], -robot.platform_thickness / 2]
+        leg = _element(spec.body, "body", f"leg{i}")
+        leg.pos = [legs[i, 0], legs[i, 1], -robot.platform_thickness / 2]
         _element(spec.body, "body", f"foot{i}").pos = [0.0, 0.0, -tube.length]
         _element(spec.body, "body", f"foot{i}").mass = robot.tip_mass
         _element(spec.geom, "geom", f"tube{i}").pos = [0.0, 0.0, -tube.length]

@@ -1,5 +1,8 @@
-"""Figures of physics runs (open-loop paths, laws); each takes result data and an optional Axes
-and returns the artists it drew. Nothing here calls pyplot or changes global state."""
+"""Figures of physics runs (open-loop paths, laws).
+
+Each takes result data and an optional Axes and returns the artists it drew. Nothing here calls
+pyplot or changes global state.
+"""
 
 from __future__ import annotations
 

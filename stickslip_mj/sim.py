@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import mujoco
 import mujoco.batch
-from mujoco import rollout as mj_rollout
 import numpy as np
+from mujoco import rollout as mj_rollout
 
 from stickslip_mj.drive import Axis, AxisCommand, Drive
 from stickslip_mj.errors import SimulationError, UserError
@@ -240,8 +240,10 @@ class Recorder:
 
     def trajectories(self, initial: np.ndarray | None = None,
                      initial_sensordata: np.ndarray | None = None) -> list[Trajectory]:
-        """One Trajectory per simulation; ``initial`` qpos (nsim, nq) (and sensordata) is
-        prepended at t = 0."""
+        """One Trajectory per simulation.
+
+        ``initial`` qpos (nsim, nq) and sensordata are prepended at t = 0.
+        """
         r = self.runner
         t = np.concatenate(self._t)
         q = np.concatenate(self._q, axis=1)

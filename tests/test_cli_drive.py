@@ -42,7 +42,7 @@ def test_json_summary_and_trajectory(tmp_path, capsys):
 def test_bad_input_is_one_line_and_nonzero(args, needle, tmp_path):
     base = {"--axis": "x", "--frequency": "500", "--amplitude": "100", "--duration": "0.01",
             "--preset": "nominal"}
-    for k, v in zip(args[::2], args[1::2]):
+    for k, v in zip(args[::2], args[1::2], strict=True):
         base[k] = v
     out = tmp_path / "x.npz"
     argv = [a for kv in base.items() for a in kv] + ["--out", str(out)]

@@ -124,3 +124,17 @@ def test_waveform_stays_within_its_amplitude(f, a):
 def test_bad_settings_are_refused(f, a, match):
     with pytest.raises(UserError, match=match):
         validate_stepping(f, a, rated_voltage=150.0, amplifier=AMP)
+
+
+def test_recentring_scan_flies_back_at_the_rail_and_goes_on():
+    rate = 2e5  # V/s: 300 V of stroke in 1.5 ms
+    w = axis_wave(AxisCommand.scanning(rate, recenter=True), 4000)
+    d = np.diff(w)
+    scan, fly = d < 0, d > 0
+    # The scan slope is the commanded rate; each flyback rises at the slew rate and spans the
+    # whole stroke, so there are exactly as many flybacks as rail hits in the window.
+    np.testing.assert_allclose(-d[scan][1:-1], rate * DT, rtol=1e-9, atol=1e-9)
+    assert np.abs(w).max() <= ROBOT.tube.rated_voltage + 1e-9
+    rises = np.flatnonzero(np.diff(fly.astype(int)) == 1)
+    assert len(rises) >= 2
+    assert d[fly].max() <= AMP.slew_rate * DT * (1 + 1e-12)

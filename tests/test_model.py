@@ -33,7 +33,7 @@ def test_xml_compiles_and_steps_without_warnings(path):
     m = mujoco.MjModel.from_xml_path(str(path))
     d = mujoco.MjData(m)
     # Deterministic controls: a slow sinusoid on every channel.
-    for i in range(3000):
+    for _ in range(3000):
         d.ctrl[:] = 100.0 * np.sin(2 * np.pi * 200.0 * d.time + np.arange(m.nu))
         mujoco.mj_step(m, d)
     assert all(w.number == 0 for w in d.warning)

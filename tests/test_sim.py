@@ -17,7 +17,8 @@ from stickslip_mj.trajectory import Trajectory
 def controls(built, n):
     drive = Drive(built.preset.robot, built.preset.amplifier)
     return drive.generate({Axis.X: AxisCommand.stepping(900, 150, 1),
-                           Axis.THETA: AxisCommand.stepping(500, 80, -1)}, n, built.model.opt.timestep)
+                           Axis.THETA: AxisCommand.stepping(500, 80, -1)}, n,
+                          built.model.opt.timestep)
 
 
 def test_runner_matches_a_plain_mj_step_loop_bit_for_bit(nominal):
@@ -51,10 +52,11 @@ def test_chunked_run_equals_one_long_run(nominal):
 
 
 def test_batched_simulations_equal_single_ones(nominal, as_built):
-    cmds = [{Axis.X: AxisCommand.stepping(800, 150, 1)}, {Axis.Y: AxisCommand.stepping(600, 100, -1)}]
+    cmds = [{Axis.X: AxisCommand.stepping(800, 150, 1)},
+            {Axis.Y: AxisCommand.stepping(600, 100, -1)}]
     batch = run_open_loop([nominal, as_built], cmds, 0.004, nthread=2)
-    single = [run_open_loop(b, c, 0.004)[0] for b, c in zip([nominal, as_built], cmds)]
-    for x, y in zip(batch, single):
+    single = [run_open_loop(b, c, 0.004)[0] for b, c in zip([nominal, as_built], cmds, strict=True)]
+    for x, y in zip(batch, single, strict=True):
         np.testing.assert_array_equal(x.pose, y.pose)
 
 

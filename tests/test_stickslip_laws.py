@@ -90,7 +90,7 @@ def test_mixed_channels_err_much_more_than_favoured_ones(as_built):
          "xy": {Axis.X: AxisCommand.stepping(1200, 150, 1),
                 Axis.Y: AxisCommand.stepping(840, 150, 1)}}
     res = dict(zip(s, measure(as_built, [DriveSetting(tuple(c.items())) for c in s.values()],
-                              nthread=2)))
+                              nthread=2), strict=True))
     lever = np.array([1.0, 1.0, 0.01])  # theta as foot arc at the leg radius
     vx, vy, vxy = (res[k].velocity_body * lever for k in ("x", "y", "xy"))
     cross_x = np.linalg.norm(vx[1:]) / abs(vx[0])

@@ -34,10 +34,23 @@ def _run_kinematic(scenario: Scenario, controller: str, seed: int) -> KinematicR
     )
 
 
+def _run_physics(scenario: Scenario, controller: str, seed: int, *, preset: str | None = None,
+                 t_end: float | None = None, json_out: bool = False):
+    """The closed loop on the MuJoCo model (stickslip_mj.episodes)."""
+    from stickslip_mj.episodes import run_physics
+    from stickslip_mj.progress import Progress
+
+    with Progress(f"physics {controller}", enabled=not json_out) as progress:
+        (res,) = run_physics(scenario, [controller], preset=preset, t_end=t_end, seed=seed,
+                             progress=progress)
+    return res
+
+
 # Model name -> runner(scenario, controller, seed) returning an object with the fields of
-# KinematicResult. Adding "physics" means adding one entry here.
-MODELS: dict[str, Callable[[Scenario, str, int], KinematicResult]] = {
+# KinematicResult that the figures read (t, q, u, direction, distance, clearance, summary()).
+MODELS: dict[str, Callable[..., Any]] = {
     "kinematic": _run_kinematic,
+    "physics": _run_physics,
 }
 
 
@@ -55,6 +68,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=None, help="seed (default: the scenario's)")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output dir ({DEFAULT_OUT})")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--preset", choices=("nominal", "as-built"), default=None,
+                   help="physics only: robot preset (default: the scenario's [physics] preset)")
+    p.add_argument("--t-end", type=float, default=None, metavar="S",
+                   help="physics only: simulated time (default: the scenario's)")
     p.set_defaults(func=run)
 
 
@@ -92,8 +109,14 @@ def run(args: argparse.Namespace) -> int:
     seed = scenario.simulation.seed if args.seed is None else args.seed
     if seed < 0:
         raise UserError(f"--seed must be >= 0, got {seed}")
+    if args.t_end is not None and not (np.isfinite(args.t_end) and args.t_end > 0):
+        raise UserError(f"--t-end {args.t_end!r} s is not accepted; give a value > 0")
     try:
-        res = MODELS[args.model](scenario, args.controller, seed)
+        if args.model == "physics":
+            res = _run_physics(scenario, args.controller, seed, preset=args.preset,
+                               t_end=args.t_end, json_out=args.json)
+        else:
+            res = MODELS[args.model](scenario, args.controller, seed)
     except ScenarioError as exc:
         raise UserError(str(exc)) from None
     out = Path(args.out)
@@ -103,19 +126,24 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"cannot create --out {str(out)!r}: {exc.strerror}") from None
     stem = f"{scenario.name}_{args.model}_{args.controller}"
     npz = out / f"{stem}.npz"
-    _write_npz(
-        npz,
-        {
-            "t": res.t,
-            "q": res.q,
-            "u": res.u,
-            "error": res.error,
-            "direction": res.direction,
-            "distance": res.distance,
-            "clearance": res.clearance,
-            "goal": scenario.goal,
-        },
-    )
+    if args.model == "physics":
+        from stickslip_mj.episodes import save_result
+
+        npz, _ = save_result(res, out, stem)
+    else:
+        _write_npz(
+            npz,
+            {
+                "t": res.t,
+                "q": res.q,
+                "u": res.u,
+                "error": res.error,
+                "direction": res.direction,
+                "distance": res.distance,
+                "clearance": res.clearance,
+                "goal": scenario.goal,
+            },
+        )
     figs = _write_figures(scenario, f"{args.model}_{args.controller}", res, out)
     summary: dict[str, Any] = {
         "scenario": str(args.scenario),

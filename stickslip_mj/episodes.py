@@ -1,0 +1,164 @@
+"""Scenario episodes on the physics model, from a scenario file to written results.
+
+Builds the scene, the drive maps, the controllers and the feedback, runs the closed loop and
+writes the results.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers import Scenario, ScenarioError
+from stickslip_mj.calibration import InverseMap
+from stickslip_mj.errors import UserError
+from stickslip_mj.loop import LoopResult, LoopSettings, Sensing, run_closed_loop
+from stickslip_mj.model import build_model
+from stickslip_mj.params import DEFAULT_PRESET
+from stickslip_mj.trajectory import atomic_savez
+from stickslip_mj.world_scene import build_navigation_model
+
+CONTROLLERS = ("favoured", "whole-space")
+# The favoured law keeps its axis until another is this much better (controllers.laws): on the
+# physics an axis change costs a start-up transient, and with h = 1 the law chatters between x
+# and y every period where their gradient components are alike. (4) tightens to sum c < 1/h.
+PHYSICS_HYSTERESIS = 1.5
+
+
+@dataclass(frozen=True)
+class PhysicsSetup:
+    """Everything a physics episode of a scenario is built from.
+
+    Attributes:
+        preset: robot preset name.
+        u_max: favoured-direction limits, (3,), m/s, m/s, rad/s, and where they come from.
+        u_max_source: "calibration" (constraint (3)-(4) of the shipped map) or "scenario".
+        settings: loop timing.
+    """
+
+    preset: str
+    u_max: np.ndarray
+    u_max_source: str
+    settings: LoopSettings
+
+
+def physics_u_max(preset: str, scenario: Scenario) -> tuple[np.ndarray, str]:
+    """u_max of the favoured law from the calibration's constraint (3)-(4).
+
+    Falls back to the scenario's [controller] u_max where no constraint holds on every axis.
+    """
+    try:
+        from stickslip_mj.errormap import shipped_constraint
+    except ImportError:
+        return np.asarray(scenario.controller.u_max, float), "scenario"
+    cons = shipped_constraint(preset)
+    if cons is None or not np.all(cons.ok):
+        return np.asarray(scenario.controller.u_max, float), "scenario"
+    return np.asarray(cons.u_max, float), "calibration"
+
+
+def setup_for(scenario: Scenario, *, preset: str | None = None,
+              t_end: float | None = None) -> PhysicsSetup:
+    """The physics setup of a scenario ([physics] table when present, else defaults)."""
+    phys = getattr(scenario, "physics", None)
+    preset = preset or (phys.preset if phys is not None else DEFAULT_PRESET)
+    u_max, source = physics_u_max(preset, scenario)
+    base = LoopSettings()
+    settings = LoopSettings(
+        control_period=phys.control_period if phys is not None else base.control_period,
+        t_end=t_end if t_end is not None else (phys.t_end if phys is not None
+                                               else scenario.simulation.t_end),
+        record_every=phys.record_every if phys is not None else base.record_every)
+    return PhysicsSetup(preset, u_max, source, settings)
+
+
+def make_controllers(scenario: Scenario, kinds: Sequence[str], u_max: np.ndarray) -> list:
+    """The scenario's controllers with the physics u_max (and the favoured law's hysteresis)."""
+    nav = scenario.navigation_function()
+    out = []
+    for kind in kinds:
+        c = scenario.make_controller(kind, nav)
+        c = dataclasses.replace(c, u_max=np.asarray(u_max, float))
+        if kind == "favoured":
+            c = dataclasses.replace(c, hysteresis=max(PHYSICS_HYSTERESIS,
+                                                      getattr(c, "hysteresis", 1.0)))
+        out.append(c)
+    return out
+
+
+def make_sensing(scenario: Scenario, built, seed: int) -> Sensing:
+    """Camera and filter from the scenario's [camera] / [estimator] tables (none if absent)."""
+    cam_cfg = getattr(scenario, "camera", None)
+    est_cfg = getattr(scenario, "estimator", None)
+    if cam_cfg is None or cam_cfg.kind == "none":
+        return Sensing()
+    from stickslip_mj.camera import make_camera
+    from stickslip_mj.estimation import make_estimator
+
+    camera = make_camera(dataclasses.replace(cam_cfg, seed=seed), built, scenario.world)
+    estimator = None
+    stop = getattr(getattr(scenario, "physics", None), "stop_distance", 0.0)
+    if est_cfg is not None and est_cfg.kind != "none":
+        estimator = make_estimator(est_cfg, scenario.start, camera)
+        stop = est_cfg.stop_distance
+    return Sensing(camera=camera, estimator=estimator, stop_distance=stop)
+
+
+def run_physics(scenario: Scenario, kinds: Sequence[str] = CONTROLLERS, *,
+                preset: str | None = None, t_end: float | None = None, seed: int = 0,
+                obstacle_kind: str = "disc", nthread: int = 0,
+                progress: Callable[[float], None] | None = None) -> list[LoopResult]:
+    """Run the scenario on the physics model, one robot per controller kind, in one batch."""
+    for k in kinds:
+        if k not in CONTROLLERS:
+            raise UserError(f"unknown controller {k!r}; accepted: {', '.join(CONTROLLERS)}")
+    setup = setup_for(scenario, preset=preset, t_end=t_end)
+    built = build_navigation_model(setup.preset, scenario.world, obstacle_kind=obstacle_kind)
+    imap = InverseMap.for_model(build_model(setup.preset))
+    try:
+        ctrls = make_controllers(scenario, kinds, setup.u_max)
+    except ScenarioError as exc:
+        raise UserError(str(exc)) from None
+    sensing = [make_sensing(scenario, built, seed) for _ in kinds]
+    results = run_closed_loop([built] * len(kinds), ctrls, [imap] * len(kinds),
+                              world=scenario.world, start=scenario.start, goal=scenario.goal,
+                              settings=setup.settings, labels=list(kinds), sensing=sensing,
+                              nthread=nthread, progress=progress)
+    world_meta = world_to_meta(scenario)
+    out = []
+    for r in results:
+        tr = r.trajectory
+        meta = dict(tr.meta, world=world_meta, goal=[float(v) for v in scenario.goal],
+                    controller=r.label, scenario=scenario.name, u_max=setup.u_max.tolist(),
+                    u_max_source=setup.u_max_source)
+        out.append(dataclasses.replace(
+            r, trajectory=dataclasses.replace(tr, meta=meta),
+            extra=dict(u_max=setup.u_max.tolist(), u_max_source=setup.u_max_source,
+                       preset=setup.preset)))
+    return out
+
+
+def world_to_meta(scenario: Scenario) -> dict:
+    """The world in the JSON form a trajectory's meta carries (read by the renderer)."""
+    w = scenario.world
+    return {"workspace": {"center": [float(v) for v in w.workspace.center],
+                          "radius": float(w.workspace.radius)},
+            "obstacles": [{"center": [float(v) for v in o.center], "radius": float(o.radius)}
+                          for o in w.obstacles],
+            "robot_radius": float(w.robot_radius)}
+
+
+def save_result(result: LoopResult, folder: pathlib.Path, stem: str) -> tuple[pathlib.Path,
+                                                                               pathlib.Path]:
+    """Write the physics trajectory (renderable) and the control-rate log, atomically."""
+    traj = result.trajectory.save(folder / f"{stem}.npz")
+    log = atomic_savez(folder / f"{stem}_control.npz", dict(
+        t=result.t, q=result.pose, used=result.used, measured=result.measured, u=result.u,
+        direction=result.direction, distance=result.distance, clearance=result.clearance,
+        goal=result.goal, summary=np.array(json.dumps(result.summary()))))
+    return traj, log
