@@ -208,7 +208,8 @@ def run_closed_loop(models: Sequence[BuiltModel], controllers: Sequence,
                     goal: Sequence[float],
                     settings: LoopSettings = LoopSettings(), labels: Sequence[str] | None = None,
                     sensing: Sequence[Sensing] | None = None, nthread: int = 0,
-                    progress: Callable[[float], None] | None = None) -> list[LoopResult]:
+                    progress: Callable[[float], None] | None = None,
+                    controls_out: list | None = None) -> list[LoopResult]:
     """Run one closed-loop episode per controller, all robots in one batch.
 
     Args:
@@ -223,6 +224,8 @@ def run_closed_loop(models: Sequence[BuiltModel], controllers: Sequence,
         sensing: pose feedback per robot (default: the true pose).
         nthread: worker threads (0: all cores).
         progress: called with the share done after each control period.
+        controls_out: if a list, every period's channel voltages (nsim, nstep, 6) are appended
+            to it (for benchmarks that replay them).
 
     Returns:
         One LoopResult per robot.
@@ -296,6 +299,8 @@ def run_closed_loop(models: Sequence[BuiltModel], controllers: Sequence,
             last = p
             break
         chunk = runner.step(ctrl)
+        if controls_out is not None:
+            controls_out.append(ctrl)
         for i in range(n):
             if np.any(chunk.sensordata[i, :, bump[i]] > 0):
                 collided[i] = True

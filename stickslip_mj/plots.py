@@ -80,6 +80,7 @@ def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 130) -> pathlib
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=dpi)
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -148,6 +148,7 @@ def atomic_savez(path: pathlib.Path, arrays: dict[str, np.ndarray]) -> pathlib.P
     try:
         with os.fdopen(fd, "wb") as f:
             np.savez(f, **arrays)
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

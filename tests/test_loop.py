@@ -1,0 +1,84 @@
+"""The closed loop on the physics model: contacts as collision evidence, both controllers on a
+short scenario, and the loop's plumbing (re-centring scan, phase carried across periods)."""
+
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+import pytest
+
+from controllers import Disc, SphereWorld, load_scenario
+from stickslip_mj.calibration import InverseMap
+from stickslip_mj.drive import Mode
+from stickslip_mj.episodes import run_physics
+from stickslip_mj.loop import LoopSettings, commands_for, path_jerkiness, run_closed_loop
+from stickslip_mj.world_scene import build_navigation_model
+
+SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "scenarios"
+
+
+class Constant:
+    """A 'controller' that always requests the same body velocity."""
+
+    def __init__(self, u):
+        self.u = np.asarray(u, float)
+
+    def commands(self, q):
+        return np.tile(self.u, (len(q), 1)), np.full(len(q), -1)
+
+
+@pytest.fixture(scope="module")
+def short_runs():
+    sc = load_scenario(SCENARIOS / "physics_short.toml")
+    return sc, run_physics(sc, ("favoured", "whole-space"), preset="as-built", t_end=1.0)
+
+
+def test_contact_sensor_sees_a_collision(as_built):
+    # An obstacle 0.3 mm from the platform's rim, and a request straight at it (10 mm/s for
+    # 0.1 s = 1 mm of travel): the bumper must touch it, and MuJoCo's contact says so.
+    world = SphereWorld(Disc((0.0, 0.0), 0.06), (Disc((0.0, 0.0173), 0.004),), 0.0)
+    built = build_navigation_model("as-built", world)
+    imap = InverseMap.for_model(as_built)
+    (r,) = run_closed_loop([built], [Constant([0.0, 0.01, 0.0])], [imap], world=world,
+                           start=(0.0, 0.0, 0.0), goal=(0.0, 0.0, 0.0),
+                           settings=LoopSettings(t_end=0.1), nthread=1)
+    assert r.collided
+    assert r.pose[-1, 1] > 0.0002  # it did move towards the obstacle
+
+
+def test_both_controllers_reach_towards_the_goal_without_touching(short_runs):
+    sc, runs = short_runs
+    start = np.hypot(*sc.start[:2])
+    for r in runs:
+        assert not r.collided  # from the bumper's contact sensor
+        assert r.min_clearance_m > 0
+        assert r.final_distance_m < 0.5 * start
+        assert np.all(np.isfinite(r.pose))
+
+
+def test_favoured_law_moves_one_axis_at_a_time_without_chattering(short_runs):
+    _, runs = short_runs
+    fav = next(r for r in runs if r.label == "favoured")
+    moving = np.abs(fav.u) > 0
+    assert np.all(moving.sum(axis=1) <= 1)  # Proposition 1: u = u o sigma_j
+    # With the hysteresis the axis changes at most a few times per second (h = 1 switched at
+    # every period on this path).
+    switches = np.count_nonzero(np.diff(fav.direction[fav.direction >= 0]))
+    assert switches <= 10 * fav.t[-1]
+
+
+def test_scanning_requests_recentre_and_stepping_ones_pass(as_built):
+    imap = InverseMap.for_model(as_built)
+    small = commands_for(imap, np.array([1e-4, 0.0, 0.0]))
+    assert all(c.mode is Mode.SCANNING and c.recenter for c in small.values())
+    fast = commands_for(imap, np.array([0.01, 0.0, 0.0]))
+    assert fast[next(iter(fast))].mode is Mode.STEPPING
+
+
+def test_jerkiness_of_simple_paths():
+    line = np.stack([np.linspace(0, 0.01, 50), np.zeros(50)], 1)
+    assert path_jerkiness(line) == 0.0
+    corner = np.concatenate([line, line[-1] + np.stack([np.zeros(50), line[:, 0]], 1)[1:]])
+    # One right angle over 20 mm of path: pi/2 / 0.02 m.
+    assert path_jerkiness(corner) == pytest.approx(np.pi / 2 / 0.02, rel=1e-9)
