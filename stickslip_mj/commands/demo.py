@@ -93,8 +93,13 @@ def navigation_demo(out: pathlib.Path, scenario_path: str, preset: str, t_end: f
 
 def render_demo(out: pathlib.Path, result, quiet: bool) -> dict:
     """Snapshot sheet (like the paper's Fig. 10) and video of one physics run."""
-    from stickslip_mj.render import Renderer, nearest_samples, replay_model, snapshot_sheet, \
-        snapshots
+    from stickslip_mj.render import (
+        Renderer,
+        nearest_samples,
+        replay_model,
+        snapshot_sheet,
+        snapshots,
+    )
     from stickslip_mj.video import video_times, write_video
 
     traj = result.trajectory
