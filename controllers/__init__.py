@@ -21,9 +21,14 @@ from controllers.laws import (
 )
 from controllers.navigation import KCheck, NavigationFunction, check_k, choose_k, wrap_angle
 from controllers.scenario import (
+    CAMERA_KINDS,
+    ESTIMATOR_KINDS,
+    CameraSettings,
     ControllerSettings,
     ErrorSettings,
+    EstimatorSettings,
     NavigationSettings,
+    PhysicsSettings,
     Scenario,
     SimulationSettings,
     load_scenario,
@@ -42,9 +47,12 @@ from controllers.velocity_error import (
 from controllers.world import Disc, ScenarioError, SphereWorld, random_world
 
 __all__ = [
+    "CAMERA_KINDS",
+    "ESTIMATOR_KINDS",
     "REACH_DISTANCE_M",
     "Argmax",
     "BatchResult",
+    "CameraSettings",
     "Command",
     "Controller",
     "ControllerSettings",
@@ -52,6 +60,7 @@ __all__ = [
     "ErrorFunction",
     "ErrorModel",
     "ErrorSettings",
+    "EstimatorSettings",
     "FavouredController",
     "FunctionError",
     "KCheck",
@@ -60,6 +69,7 @@ __all__ = [
     "NavigationSettings",
     "NoError",
     "PaperError",
+    "PhysicsSettings",
     "Scenario",
     "ScenarioError",
     "Shaping",

@@ -54,6 +54,73 @@ class ErrorSettings:
 
 
 @dataclass(frozen=True)
+class PhysicsSettings:
+    """``[physics]``: the MuJoCo closed loop.
+
+    Attributes:
+        control_period: s, the law is evaluated and held this long.
+        t_end: s, duration.
+        preset: robot preset ("nominal" or "as-built"; checked when the model is built).
+        record_every: timesteps between recorded samples (>= 1).
+        stop_distance: m, stop when the true distance to the goal is under it (0: never).
+    """
+
+    control_period: float = 0.01
+    t_end: float = 20.0
+    preset: str = "as-built"
+    record_every: int = 50
+    stop_distance: float = 0.0
+
+
+CAMERA_KINDS = ("none", "analytic", "rendered")
+ESTIMATOR_KINDS = ("none", "kalman")
+
+
+@dataclass(frozen=True)
+class CameraSettings:
+    """``[camera]``: the CCD camera of Section V (see docs/experiment.md).
+
+    Attributes:
+        kind: "none", "analytic" (true pose + Gaussian noise) or "rendered" (EGL image, LEDs).
+        rate: frames per second, Hz.
+        width, height: image size of the rendered camera, px.
+        pixel_noise: std of the rendered camera's sensor noise per channel, grey levels (0-255).
+        sigma_xy: std of the x and y measurement errors, m (the analytic camera's noise and the
+            covariance an estimator assumes for either kind).
+        sigma_theta: std of the heading measurement error, rad (likewise).
+        seed: seed of the sensor noise.
+    """
+
+    kind: str = "none"
+    rate: float = 25.0
+    width: int = 640
+    height: int = 480
+    pixel_noise: float = 16.0
+    sigma_xy: float = 2.5e-5
+    sigma_theta: float = 4.0e-3
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class EstimatorSettings:
+    """``[estimator]``: the pose Kalman filter (see stickslip_mj/estimation.py).
+
+    Attributes:
+        kind: "none" (use the raw measurements) or "kalman".
+        process_noise_xy: m/sqrt(s), random-walk density of x and y.
+        process_noise_theta: rad/sqrt(s), random-walk density of theta.
+        velocity_noise_ratio: std of the commanded-velocity error as a share of |u| per axis.
+        stop_distance: m, the run stops when the estimated distance to the goal is under it.
+    """
+
+    kind: str = "none"
+    process_noise_xy: float = 1.0e-4
+    process_noise_theta: float = 1.0e-2
+    velocity_noise_ratio: float = 0.3
+    stop_distance: float = 1.0e-4
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A validated scenario.
 
@@ -66,6 +133,9 @@ class Scenario:
         simulation: Simulation settings.
         error: Error-model settings.
         name: A label (the file stem).
+        physics: MuJoCo closed-loop settings.
+        camera: Camera settings.
+        estimator: Estimator settings.
     """
 
     world: SphereWorld
@@ -76,6 +146,9 @@ class Scenario:
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     error: ErrorSettings = field(default_factory=ErrorSettings)
     name: str = "scenario"
+    physics: PhysicsSettings = field(default_factory=PhysicsSettings)
+    camera: CameraSettings = field(default_factory=CameraSettings)
+    estimator: EstimatorSettings = field(default_factory=EstimatorSettings)
 
     def navigation_function(self) -> NavigationFunction:
         """The navigation function for this world and goal with the configured k."""
@@ -105,7 +178,19 @@ class Scenario:
         )
 
 
-_TOP = {"workspace", "obstacles", "robot", "navigation", "controller", "simulation", "error"}
+_TOP = {
+    "workspace",
+    "obstacles",
+    "robot",
+    "navigation",
+    "controller",
+    "simulation",
+    "error",
+    "physics",
+    "camera",
+    "estimator",
+}
+_MAX_IMAGE_PX = 4096  # the renderer's largest image side
 
 
 def _table(data: dict[str, Any], key: str, required: bool) -> dict[str, Any]:
@@ -156,9 +241,10 @@ def _settings(cls: type, tab: dict[str, Any], where: str) -> Any:
             if not isinstance(val, str):
                 raise ScenarioError(f"{where}.{key} must be a string, got {val!r}")
             kwargs[key] = val
-        elif isinstance(default, int) and not isinstance(default, bool) and key == "seed":
-            if isinstance(val, bool) or not isinstance(val, int) or val < 0:
-                raise ScenarioError(f"{where}.{key} must be an integer >= 0, got {val!r}")
+        elif isinstance(default, int) and not isinstance(default, bool):
+            low = 0 if key == "seed" else 1
+            if isinstance(val, bool) or not isinstance(val, int) or val < low:
+                raise ScenarioError(f"{where}.{key} must be an integer >= {low}, got {val!r}")
             kwargs[key] = val
         else:
             kwargs[key] = _number(tab, key, where)
@@ -199,6 +285,9 @@ def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario") -> Scena
         simulation=_settings(SimulationSettings, _table(data, "simulation", False), "simulation"),
         error=_settings(ErrorSettings, _table(data, "error", False), "error"),
         name=name,
+        physics=_settings(PhysicsSettings, _table(data, "physics", False), "physics"),
+        camera=_settings(CameraSettings, _table(data, "camera", False), "camera"),
+        estimator=_settings(EstimatorSettings, _table(data, "estimator", False), "estimator"),
     )
     if scen.controller.argmax not in {m.value for m in Argmax}:
         raise ScenarioError(
@@ -214,12 +303,50 @@ def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario") -> Scena
         raise ScenarioError(f"controller.dt must be > 0 s, got {scen.controller.dt}")
     if not scen.simulation.t_end > 0:
         raise ScenarioError(f"simulation.t_end must be > 0 s, got {scen.simulation.t_end}")
+    _check_section_v(scen)
     # Build the objects once so every setting is checked here, at the boundary.
     nav = scen.navigation_function()
     for kind in ("favoured", "whole-space"):
         scen.make_controller(kind, nav)
     scen.error_model()
     return scen
+
+
+def _check_section_v(scen: Scenario) -> None:
+    """Ranges of [physics], [camera] and [estimator] (types are checked by _settings)."""
+    p, c, e = scen.physics, scen.camera, scen.estimator
+    positive = [
+        ("physics.control_period", p.control_period, "s"),
+        ("physics.t_end", p.t_end, "s"),
+        ("camera.rate", c.rate, "Hz"),
+        ("camera.sigma_xy", c.sigma_xy, "m"),
+        ("camera.sigma_theta", c.sigma_theta, "rad"),
+    ]
+    for where, val, unit in positive:
+        if not val > 0:
+            raise ScenarioError(f"{where} must be > 0 {unit}, got {val}")
+    at_least_zero = [
+        ("physics.stop_distance", p.stop_distance, "m"),
+        ("camera.pixel_noise", c.pixel_noise, "grey levels"),
+        ("estimator.process_noise_xy", e.process_noise_xy, "m/sqrt(s)"),
+        ("estimator.process_noise_theta", e.process_noise_theta, "rad/sqrt(s)"),
+        ("estimator.velocity_noise_ratio", e.velocity_noise_ratio, ""),
+        ("estimator.stop_distance", e.stop_distance, "m"),
+    ]
+    for where, val, unit in at_least_zero:
+        if not val >= 0:
+            raise ScenarioError(f"{where} must be >= 0 {unit}".rstrip() + f", got {val}")
+    if not p.preset:
+        raise ScenarioError("physics.preset must name a preset, e.g. 'as-built' or 'nominal'")
+    for where, val in (("camera.width", c.width), ("camera.height", c.height)):
+        if val > _MAX_IMAGE_PX:
+            raise ScenarioError(f"{where} must be at most {_MAX_IMAGE_PX} px, got {val}")
+    if c.kind not in CAMERA_KINDS:
+        raise ScenarioError(f"camera.kind must be one of {', '.join(CAMERA_KINDS)}, got {c.kind!r}")
+    if e.kind not in ESTIMATOR_KINDS:
+        raise ScenarioError(
+            f"estimator.kind must be one of {', '.join(ESTIMATOR_KINDS)}, got {e.kind!r}"
+        )
 
 
 def load_scenario(path: str | Path) -> Scenario:
