@@ -5,7 +5,9 @@ soft start + settle + window), so a subset of rows, timed, extrapolates linearly
 grid: ``--rows 21`` times the whole map. The bare reference is ``mujoco.rollout`` on the same
 channel voltages (generated here exactly as ``sim.run_open_loop`` does) from the same settled
 state, in chunks of 20 ms, without recording or checks; the share outside MuJoCo's stepping is
-1 - bare / pipeline at the same thread count. Prints a table; asserts nothing.
+1 - bare / pipeline at the same thread count (it can come out negative: the pipeline's
+persistent ``mujoco.batch`` steps faster than ``mujoco.rollout`` with its full state output), and
+the waveform generation, the main Python work, is timed alone. Prints tables; asserts nothing.
 
     python benchmarks/errormap_timing.py [--preset as-built] [--rows 2]
 """
@@ -82,7 +84,9 @@ def main() -> None:
         t = time.perf_counter()
         measure_errors(built, inv, sub, nthread=nthread)
         rows.append((nthread, time.perf_counter() - t))
+    t = time.perf_counter()
     ctrl = controls(built, [inv.commands(u) for u in sub], timing)
+    t_ctrl = time.perf_counter() - t  # the Python-side waveform generation the pipeline does
     t_bare = bare(built, ctrl, ncpu)
     scale = 441 / n
     print(f"preset {args.preset}, {n} of 441 grid points timed ({args.rows} rows), "
@@ -96,6 +100,8 @@ def main() -> None:
     print(f"bare mujoco.rollout, {ncpu} threads: {t_bare:.2f} s "
           f"({t_bare * scale:.1f} s for 21x21); share of the pipeline outside MuJoCo's stepping "
           f"= {1 - t_bare / t_all:.1%}")
+    print(f"waveform generation alone (Python, 1 core): {t_ctrl:.2f} s = "
+          f"{t_ctrl / rows[0][1]:.1%} of the 1-thread pipeline")
     if args.surrogate:
         surrogate_table(built, inv, args.surrogate, EPISODES)
 

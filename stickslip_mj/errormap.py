@@ -109,7 +109,7 @@ def calibration_points(inverse: InverseMap) -> tuple[np.ndarray, np.ndarray, np.
         j = AXIS_ORDER.index(hm.axis)
         k = int(np.sum(hm.speed <= lim[j]))  # only speeds the map accepts in both signs
         r = np.zeros((k, 3))
-        r[:, j] = hm.sign * hm.speed
+        r[:, j] = hm.sign * hm.speed[:k]
         v = cal.velocity[h, :k].copy()
         v[:, j] = r[:, j]
         req.append(r)

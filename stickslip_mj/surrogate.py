@@ -61,6 +61,29 @@ class SurrogateError:
             hi = np.array([m.grid_a[-1], m.grid_b[-1]])
             self._planes.append((ia, ib, interp, lo, hi))
 
+    @classmethod
+    def for_model(cls, built) -> SurrogateError:
+        """The surrogate from the shipped maps (stickslip_mj/data/errormap_<preset>_<plane>.npz).
+
+        Raises:
+            UserError: no shipped map for the preset, or maps measured on other model files
+                (regenerate them with ``stickslip errormap``).
+        """
+        from stickslip_mj.calibration import DATA_DIR
+
+        name = built.preset.name
+        paths = sorted(DATA_DIR.glob(f"errormap_{name}_*.npz"))
+        if not paths:
+            raise UserError(f"no shipped error map for preset {name!r}; make one with "
+                            f"`stickslip errormap --preset {name} --plane xy --grid 11`")
+        maps = [ErrorMapResult.load(p) for p in paths]
+        for p, m in zip(paths, maps, strict=True):
+            if m.provenance.get("model_hash") != built.model_hash:
+                raise UserError(f"error map {p} was measured on other model files; regenerate "
+                                f"it with `stickslip errormap --preset {name} --plane {m.plane}"
+                                f" --grid {len(m.grid_a)} --out DIR` and copy DIR/errormap.npz")
+        return cls(maps)
+
     def _axis_line(self, j: int) -> tuple[np.ndarray, np.ndarray]:
         req = np.concatenate([m.axis_requested for m in self.maps])
         err = np.concatenate([m.axis_error for m in self.maps])

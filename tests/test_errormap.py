@@ -211,3 +211,11 @@ def test_cli_errormap_bad_input(tmp_path):
         r = _cli("errormap", *args, "--out", str(tmp_path / "o"))
         assert r.returncode == 2 and r.stderr.count("\n") == 1, (args, r.stderr)
     assert not (tmp_path / "o").exists()
+
+
+def test_shipped_surrogate_matches_its_sweep(built):
+    # The shipped maps load for the current model, and along a favoured direction the surrogate
+    # returns the measured sweep itself (interactions vanish there; see surrogate docstring).
+    sur = SurrogateError.for_model(built)
+    m = sur.maps[0]
+    np.testing.assert_allclose(sur(m.axis_requested), m.axis_error, rtol=0, atol=1e-15)
