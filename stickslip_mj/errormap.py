@@ -144,6 +144,11 @@ class Constraint:
     margin: float
     length_scale: float
 
+    @property
+    def ok(self) -> np.ndarray:
+        """Alias of ``exists``, (3,) bool."""
+        return self.exists
+
     def as_dict(self) -> dict:
         """JSON-ready form (NaN as None)."""
         def clean(a):
@@ -396,3 +401,24 @@ def measure_errormap(built: BuiltModel, inverse: InverseMap, plane: str, n: int,
                 timing=dataclasses.asdict(inverse.calibration.timing))
     return ErrorMapResult(plane, ga, gb, req, perf[:nn].reshape(req.shape), ax, perf[nn:],
                           meas.repeat[nn:], con, prov)
+
+
+def shipped_constraint(preset: str) -> Constraint | None:
+    """(3)-(4) of the shipped error map of ``preset`` (the xy plane first), or None if none.
+
+    Raises:
+        UserError: the shipped map was measured on other model files than the current ones.
+    """
+    from stickslip_mj.calibration import DATA_DIR
+    from stickslip_mj.model import build_model
+
+    paths = sorted(DATA_DIR.glob(f"errormap_{preset}_*.npz"),
+                   key=lambda q: (not q.stem.endswith("_xy"), q.name))
+    if not paths:
+        return None
+    m = ErrorMapResult.load(paths[0])
+    if m.provenance.get("model_hash") != build_model(preset).model_hash:
+        raise UserError(f"error map {paths[0]} was measured on other model files; regenerate it "
+                        f"with `stickslip errormap --preset {preset} --plane {m.plane} --grid "
+                        f"{len(m.grid_a)} --out DIR` and copy DIR/errormap.npz there")
+    return m.constraint
