@@ -104,7 +104,7 @@ def make_sensing(scenario: Scenario, built, seed: int) -> Sensing:
     estimator = None
     stop = getattr(getattr(scenario, "physics", None), "stop_distance", 0.0)
     if est_cfg is not None and est_cfg.kind != "none":
-        estimator = make_estimator(est_cfg, scenario.start, camera)
+        estimator = make_estimator(est_cfg, camera, np.asarray(scenario.start, float))
         stop = est_cfg.stop_distance
     return Sensing(camera=camera, estimator=estimator, stop_distance=stop)
 

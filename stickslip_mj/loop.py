@@ -138,6 +138,24 @@ class LoopResult:
             return 0.0
         return float(np.sqrt(np.mean(err[keep] ** 2)) / np.sqrt(np.mean(size[keep] ** 2)))
 
+    def feedback_errors(self) -> dict:
+        """Feedback accuracy against the true pose (empty without a camera).
+
+        RMS position errors of the camera measurements and of the pose the controller used
+        (the estimate), m, and the estimated final distance, m.
+        """
+        meas = ~np.isnan(self.measured[:, 0])
+        if not meas.any():
+            return {}
+        em = np.hypot(*(self.measured[meas, :2] - self.pose[meas, :2]).T)
+        eu = np.hypot(*(self.used[:, :2] - self.pose[:, :2]).T)
+        return dict(
+            measurement_error_rms_m=float(np.sqrt(np.mean(em**2))),
+            estimate_error_rms_m=float(np.sqrt(np.mean(eu**2))),
+            estimate_error_rms_at_frames_m=float(np.sqrt(np.mean(eu[meas] ** 2))),
+            estimated_final_distance_m=float(np.hypot(*(self.used[-1, :2] - self.goal[:2]))),
+            frames=int(meas.sum()))
+
     @property
     def q(self) -> np.ndarray:
         """The true pose at the control instants (the name the navigation plots read)."""
@@ -151,7 +169,7 @@ class LoopResult:
             collided=self.collided, fluctuation_m=self.fluctuation_m(),
             jerkiness_rad_per_m=self.jerkiness(),
             velocity_error_share=self.velocity_error_share(), stopped_at_s=self.stopped_at,
-            duration_s=float(self.t[-1]), **self.extra)
+            duration_s=float(self.t[-1]), **self.feedback_errors(), **self.extra)
 
 
 def path_jerkiness(xy: np.ndarray, min_move: float = 0.5e-6) -> float:

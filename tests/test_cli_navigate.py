@@ -51,7 +51,23 @@ def test_bad_inputs_print_one_line(tmp_path, capsys):
         assert err.count("\n") == 1 and "Traceback" not in err
 
 
-def test_only_kinematic_model_for_now(capsys):
+def test_unknown_model_is_refused(capsys):
     with pytest.raises(SystemExit):
-        main(["navigate", "--model", "physics", "--scenario", str(SHORT)])
+        main(["navigate", "--model", "quantum", "--scenario", str(SHORT)])
     assert "invalid choice" in capsys.readouterr().err
+
+
+def test_physics_model_writes_a_renderable_trajectory(tmp_path, capsys):
+    import json
+
+    from stickslip_mj.trajectory import Trajectory
+
+    scenario = SHORT.parent / "physics_short.toml"
+    rc = main(["navigate", "--model", "physics", "--controller", "favoured", "--scenario",
+               str(scenario), "--t-end", "0.05", "--out", str(tmp_path), "--json"])
+    assert rc == 0
+    s = json.loads(capsys.readouterr().out)
+    for key in ("final_distance_m", "min_clearance_m", "time_to_100um_s", "collided"):
+        assert key in s
+    tr = Trajectory.load(s["trajectory"])
+    assert tr.meta["world"]["obstacles"] and tr.meta["controller"] == "favoured"
