@@ -229,7 +229,9 @@ def check_k(nav: NavigationFunction, *, resolution: int = 301) -> KCheck:
         res = optimize.minimize(f, [xs[i], ys[j]], jac=True, method="L-BFGS-B")
         p = res.x
         if np.hypot(*(p - nav.goal[:2])) > 2 * h and bool(world.is_free(p)):
-            spurious.append((float(p[0]), float(p[1])))
+            # Two grid candidates in one basin polish to the same minimum: keep it once.
+            if all(np.hypot(p[0] - a, p[1] - b) > h for a, b in spurious):
+                spurious.append((float(p[0]), float(p[1])))
     return KCheck(
         k=float(nav.k),
         ok=not spurious,

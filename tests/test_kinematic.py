@@ -136,10 +136,11 @@ def test_collision_is_detected_and_stops_the_run():
     q0 = np.array([0.0, 0.0, 0.0])  # +x along y = 0 runs into obstacle 2
     r = simulate(SCEN.world, NAV, Straight(), None, q0=q0, dt=0.01, t_end=10.0)
     assert r.collided and r.min_clearance_m <= 0
-    # Obstacle 2: centre (cx, -12 mm), inflated radius 16 mm; contact at x = cx - sqrt(16^2 -
+    # Obstacle 2: centre (cx, -12 mm), inflated radius R; contact at x = cx - sqrt(R^2 -
     # 12^2) mm, reached at 1e-2 m/s; the run stops at the first sample at or after it.
-    cx = SCEN.world.obstacles[2].center[0]
-    t_hit = (cx - math.sqrt(0.016**2 - 0.012**2)) / 0.01
+    cx, cy = SCEN.world.obstacles[2].center
+    big = SCEN.world.inflated_radii[2]
+    t_hit = (cx - math.sqrt(big**2 - cy**2)) / 0.01
     assert t_hit <= r.t[-1] < t_hit + 0.01 + 1e-9
     assert np.all(r.clearance[:-1] > 0)
 

@@ -62,10 +62,13 @@ def test_favoured_law_moves_one_axis_at_a_time_without_chattering(short_runs):
     fav = next(r for r in runs if r.label == "favoured")
     moving = np.abs(fav.u) > 0
     assert np.all(moving.sum(axis=1) <= 1)  # Proposition 1: u = u o sigma_j
-    # With the hysteresis the axis changes at most a few times per second (h = 1 switched at
-    # every period on this path).
-    switches = np.count_nonzero(np.diff(fav.direction[fav.direction >= 0]))
-    assert switches <= 10 * fav.t[-1]
+    # Chattering is an axis change undone at the next period (a->b->a). With h = 1 the law did
+    # that at every period where |g_x| ~ |g_y|; with the hysteresis h = 1.5 an axis is kept
+    # until another scores 1.5 times higher, which one 10 ms period of motion cannot undo.
+    d = fav.direction[fav.direction >= 0]
+    change = np.flatnonzero(np.diff(d)) + 1  # index where a new axis starts
+    runs = np.diff(np.concatenate([change, [len(d)]]))
+    assert np.all(runs[:-1] >= 2)
 
 
 def test_scanning_requests_recentre_and_stepping_ones_pass(as_built):

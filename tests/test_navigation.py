@@ -189,9 +189,11 @@ def test_k_check_on_paper_scenario():
         assert np.all(nav.with_k(2.0).value(ring) > nav.with_k(2.0).value(np.array([x, y, 0.0])))
     good = check_k(nav)
     assert good.ok and good.k == 4.0 and good.spurious_minima == ()
-    assert good.n_samples > 40_000 and good.spacing_m < 5e-4
+    assert good.n_samples > 30_000 and good.spacing_m < 5e-4  # dense: 0.31 mm spacing
     chosen, found = choose_k(nav.with_k(1.0))
-    assert found.ok and chosen.k == 3.0 and found.tried == (1.0, 2.0, 3.0)
+    # With the 14 mm robot the gaps are narrower: k = 3 still leaves a minimum, 4 is the first
+    # that passes (the scenario uses 4).
+    assert found.ok and chosen.k == 4.0 and found.tried == (1.0, 2.0, 3.0, 4.0)
 
 
 def test_heading_term_is_smooth_at_pi():

@@ -22,7 +22,7 @@ def paper_dict():
 
 def test_paper_scenario_loads_with_the_brief_dimensions():
     s = load_scenario(PAPER)
-    assert s.world.robot_radius == 0.012
+    assert s.world.robot_radius == 0.014  # the 26 mm platform plus 1 mm
     assert len(s.world.obstacles) == 3
     assert all(0.004 <= ob.radius <= 0.008 for ob in s.world.obstacles)
     assert s.controller.u_max == (0.01, 0.01, 0.5)
