@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import os
 import pathlib
-import tempfile
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from stickslip_mj.files import atomic_path
 from stickslip_mj.trajectory import Trajectory
 
 
@@ -75,17 +75,8 @@ def plot_cycle_detail(tr: Trajectory, axis_index: int, t0: float, t1: float,
 def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 130) -> pathlib.Path:
     """Write a figure through a temporary file and a rename."""
     path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
     return path
 
 

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import os
 import pathlib
-import tempfile
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from stickslip_mj import plots
 from stickslip_mj.drive import AXIS_ORDER, Axis
 from stickslip_mj.errormap import ErrorMapResult
 
@@ -95,15 +95,4 @@ def plot_axis_errors(result: ErrorMapResult, *, axis: Axis = Axis.X, ax: Axes | 
 
 def save_figure(fig: Figure, path: str | os.PathLike) -> pathlib.Path:
     """Write a figure through a temporary file in the same folder and a rename."""
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=120)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    return plots.save_figure(fig, path, dpi=120)

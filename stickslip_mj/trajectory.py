@@ -5,13 +5,13 @@ from __future__ import annotations
 import json
 import os
 import pathlib
-import tempfile
 import zipfile
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from stickslip_mj.errors import UserError
+from stickslip_mj.files import atomic_path
 
 FORMAT = "stickslip_mj.trajectory"
 VERSION = 1
@@ -143,15 +143,7 @@ class Trajectory:
 
 def atomic_savez(path: pathlib.Path, arrays: dict[str, np.ndarray]) -> pathlib.Path:
     """np.savez to a temporary file in the target folder, then rename onto ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    path = pathlib.Path(path)
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        np.savez(f, **arrays)
     return path

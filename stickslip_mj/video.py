@@ -5,11 +5,11 @@ from __future__ import annotations
 import os
 import pathlib
 import sys
-import tempfile
 from collections.abc import Iterable
 
 import numpy as np
 
+from stickslip_mj.files import atomic_path
 from stickslip_mj.trajectory import Trajectory
 
 MIN_VIDEO_S = 10.0  # shorter runs are slowed down to this length, s
@@ -76,10 +76,8 @@ def write_video(frames: Iterable[np.ndarray], path: str | os.PathLike, *, fps: f
     if not mp4:
         path = path.with_suffix(".gif")
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
     show = sys.stderr.isatty() if progress is None else progress
-    try:
+    with atomic_path(path) as tmp:
         if mp4:
             writer = iio.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264",
                                     quality=8, pixelformat="yuv420p", macro_block_size=2,
@@ -90,11 +88,6 @@ def write_video(frames: Iterable[np.ndarray], path: str | os.PathLike, *, fps: f
             for frame in tqdm(frames, total=total, disable=not show, unit="frame",
                               desc=path.name):
                 writer.append_data(_even(frame) if mp4 else frame)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        pathlib.Path(tmp).unlink(missing_ok=True)
-        raise
     return path
 
 

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import pathlib
-import tempfile
 import time
 
 from stickslip_mj.drive import Axis, AxisCommand
 from stickslip_mj.errors import UserError
+from stickslip_mj.files import atomic_path
 from stickslip_mj.model import build_model
 from stickslip_mj.params import DEFAULT_PRESET, PRESET_NAMES
 from stickslip_mj.plots import axes_figure, save_figure
@@ -117,11 +116,8 @@ def render_demo(out: pathlib.Path, result, quiet: bool) -> dict:
 
 
 def _write_json(path: pathlib.Path, data: dict) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
+    with atomic_path(path) as tmp, open(tmp, "w") as f:
         json.dump(data, f, indent=2)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
 
 
 def run(args: argparse.Namespace) -> int:

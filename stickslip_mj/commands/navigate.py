@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -76,28 +74,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    from stickslip_mj.trajectory import atomic_savez
+
+    atomic_savez(path, arrays)
 
 
 def _write_figures(scenario: Scenario, label: str, res: KinematicResult, out: Path) -> list[Path]:
+    from stickslip_mj.plots import save_figure
     from stickslip_mj.plots_navigation import navigation_figures
 
-    paths = []
-    for name, fig in navigation_figures(scenario.world, {label: res}).items():
-        path = out / f"{name}_{label}.png"
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=out)
-        os.close(fd)
-        fig.savefig(tmp, dpi=120)
-        os.replace(tmp, path)
-        paths.append(path)
-    return paths
+    return [save_figure(fig, out / f"{name}_{label}.png", dpi=120)
+            for name, fig in navigation_figures(scenario.world, {label: res}).items()]
 
 
 def run(args: argparse.Namespace) -> int:

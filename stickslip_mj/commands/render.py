@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
-import tempfile
 from pathlib import Path
 
 from stickslip_mj.errors import UserError
@@ -85,16 +83,9 @@ def run(args: argparse.Namespace) -> int:
     snaps = snapshots(traj, panels=panels, camera=args.camera, width=width, height=height,
                       built=built)
     fig = snapshot_sheet(snaps, title=f"{stem} ({traj.meta.get('preset')}, {args.camera} camera)")
-    sheet = out / f"{stem}_snapshots.png"
-    fd, tmp = tempfile.mkstemp(prefix=f".{sheet.stem}.", suffix=".png", dir=out)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=150)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, sheet)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    from stickslip_mj.plots import save_figure
+
+    sheet = save_figure(fig, out / f"{stem}_snapshots.png", dpi=150)
     print(f"wrote {sheet} ({len(snaps.times)} panels, scale bar {snaps.bar_length * 1e3:g} mm)")
     if args.no_video:
         return 0
