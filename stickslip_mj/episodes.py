@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers import Scenario, ScenarioError
+from controllers import Scenario, ScenarioError, a_for_period
 from stickslip_mj.calibration import InverseMap
 from stickslip_mj.errors import UserError
 from stickslip_mj.loop import LoopResult, LoopSettings, Sensing, run_closed_loop
@@ -28,6 +28,12 @@ CONTROLLERS = ("favoured", "whole-space")
 # physics an axis change costs a start-up transient, and with h = 1 the law chatters between x
 # and y every period where their gradient components are alike. (4) tightens to sum c < 1/h.
 PHYSICS_HYSTERESIS = 1.5
+# Near the goal both laws are linear with decay rate lambda = u_max H / a; held over a control
+# period T the error is multiplied by (1 - lambda T) per period. With the calibrated u_max
+# (28 mm/s) and the scenario's a = 1 /m, lambda T reached 1.5 on paper_sim and the robots locked
+# into a period-2 oscillation of +-0.16 um about the goal (the drive's gain error of ~30% in
+# scanning pushed it over 2). `a` is raised, for both laws alike, until lambda T <= this.
+GOAL_DECAY_PER_PERIOD = 0.5
 
 
 @dataclass(frozen=True)
@@ -77,13 +83,21 @@ def setup_for(scenario: Scenario, *, preset: str | None = None,
     return PhysicsSetup(preset, u_max, source, settings)
 
 
-def make_controllers(scenario: Scenario, kinds: Sequence[str], u_max: np.ndarray) -> list:
-    """The scenario's controllers with the physics u_max (and the favoured law's hysteresis)."""
+def make_controllers(scenario: Scenario, kinds: Sequence[str], u_max: np.ndarray,
+                     control_period: float = LoopSettings().control_period) -> list:
+    """The scenario's controllers set up for the physics.
+
+    With the physics u_max, an ``a`` that keeps the sampled loop monotone at the goal
+    (GOAL_DECAY_PER_PERIOD), and the favoured law's hysteresis.
+    """
     nav = scenario.navigation_function()
+    u_max = np.asarray(u_max, float)
+    a = max(scenario.controller.a,
+            a_for_period(nav, u_max, control_period, target=GOAL_DECAY_PER_PERIOD))
     out = []
     for kind in kinds:
         c = scenario.make_controller(kind, nav)
-        c = dataclasses.replace(c, u_max=np.asarray(u_max, float))
+        c = dataclasses.replace(c, u_max=u_max, a=a)
         if kind == "favoured":
             c = dataclasses.replace(c, hysteresis=max(PHYSICS_HYSTERESIS,
                                                       getattr(c, "hysteresis", 1.0)))
@@ -121,7 +135,7 @@ def run_physics(scenario: Scenario, kinds: Sequence[str] = CONTROLLERS, *,
     built = build_navigation_model(setup.preset, scenario.world, obstacle_kind=obstacle_kind)
     imap = InverseMap.for_model(build_model(setup.preset))
     try:
-        ctrls = make_controllers(scenario, kinds, setup.u_max)
+        ctrls = make_controllers(scenario, kinds, setup.u_max, setup.settings.control_period)
     except ScenarioError as exc:
         raise UserError(str(exc)) from None
     sensing = [make_sensing(scenario, built, seed) for _ in kinds]
@@ -139,7 +153,7 @@ def run_physics(scenario: Scenario, kinds: Sequence[str] = CONTROLLERS, *,
         out.append(dataclasses.replace(
             r, trajectory=dataclasses.replace(tr, meta=meta),
             extra=dict(u_max=setup.u_max.tolist(), u_max_source=setup.u_max_source,
-                       preset=setup.preset)))
+                       preset=setup.preset, a=float(ctrls[0].a))))
     return out
 
 
