@@ -148,6 +148,9 @@ class Drive:
         self.amplifier = amplifier
         self.weights = axis_weights(robot)
         self.rated = robot.tube.rated_voltage
+        # The DAC step over the rated range: 300 V / 2^16 = 4.6 mV, 0.34 nm of tip deflection.
+        bits = amplifier.dac_bits
+        self.lsb = 2 * self.rated / (2**bits - 1) if bits > 0 else 0.0
         self._state = {a: _AxisState() for a in AXIS_ORDER}
 
     @property
@@ -168,7 +171,7 @@ class Drive:
             dt: timestep, s.
 
         Returns:
-            Voltages, (nstep, 6), V, clipped to the rated range.
+            Voltages, (nstep, 6), V, clipped to the rated range and quantised to the DAC step.
         """
         axis_values = np.empty((nstep, 3))
         for k, axis in enumerate(AXIS_ORDER):
@@ -176,6 +179,9 @@ class Drive:
             axis_values[:, k] = self._advance(self._state[axis], cmd, nstep, dt)
         volts = axis_values @ self.weights
         np.clip(volts, -self.rated, self.rated, out=volts)
+        if self.lsb > 0:
+            np.round(volts / self.lsb, out=volts)
+            volts *= self.lsb
         return volts
 
     def _advance(self, st: _AxisState, cmd: AxisCommand, nstep: int, dt: float) -> np.ndarray:

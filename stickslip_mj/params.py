@@ -88,11 +88,14 @@ class Amplifier:
         slew_rate: largest |dV/dt|, V/s; sets the flyback duration (swing / slew_rate).
         bandwidth_tau: first-order time constant of the amplifier into the tube's capacitance, s.
         max_flyback_fraction: the flyback may take at most this share of a period.
+        dac_bits: resolution of the converter setting each channel's voltage over the rated
+            range (0: ideal, continuous); the drive's output is quantised to its step.
     """
 
     slew_rate: float = 3.0e6
     bandwidth_tau: float = 2.0e-5
     max_flyback_fraction: float = 0.5
+    dac_bits: int = 16
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,8 @@ from stickslip_mj.errors import UserError
 from stickslip_mj.params import Amplifier, Robot
 
 DT = 1e-6
-ROBOT, AMP = Robot(), Amplifier()
+# The waveform shapes are checked with an ideal converter; the DAC step is tested on its own.
+ROBOT, AMP = Robot(), Amplifier(dac_bits=0)
 
 
 def axis_wave(cmd: AxisCommand, n: int, axis: Axis = Axis.X, chunks: int = 1) -> np.ndarray:
@@ -138,3 +139,14 @@ def test_recentring_scan_flies_back_at_the_rail_and_goes_on():
     rises = np.flatnonzero(np.diff(fly.astype(int)) == 1)
     assert len(rises) >= 2
     assert d[fly].max() <= AMP.slew_rate * DT * (1 + 1e-12)
+
+
+def test_output_is_quantised_to_the_dac_step():
+    amp = Amplifier()  # 16 bits over +-150 V
+    drive, ideal = Drive(ROBOT, amp), Drive(ROBOT, AMP)
+    cmd = {Axis.X: AxisCommand.stepping(700, 120, 1), Axis.THETA: AxisCommand.scanning(3e3)}
+    q, v = drive.generate(cmd, 3000, DT), ideal.generate(cmd, 3000, DT)
+    lsb = 300.0 / (2**16 - 1)
+    assert drive.lsb == pytest.approx(lsb)
+    np.testing.assert_allclose(q / lsb, np.round(q / lsb), atol=1e-6)
+    assert np.abs(q - v).max() <= lsb / 2 * (1 + 1e-9)
