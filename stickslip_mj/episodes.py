@@ -105,6 +105,46 @@ def make_controllers(scenario: Scenario, kinds: Sequence[str], u_max: np.ndarray
     return out
 
 
+class FrictionLimitedPrediction:
+    """A pose filter whose prediction follows the robot's speed-up, not the command's jump.
+
+    Friction is the only horizontal force on the robot, so after a command raises the speed of
+    an axis the body reaches it at most at mu*g (1.5 m/s^2: 19 ms to 28 mm/s, two control
+    periods). A filter predicting with the commanded velocity runs ahead of the body after every
+    axis switch of the favoured law (measured: 480 um between two camera frames) and then trusts
+    that over the camera. Here each axis's predicted speed rises towards the request at most at
+    mu*g (theta: mu*g / leg radius) and falls to it at once (a stopped sawtooth leaves the feet
+    stuck, which stops the body within the 4.5 ms body-on-legs period).
+    """
+
+    def __init__(self, estimator, acceleration: float, leg_radius: float):
+        self.estimator = estimator
+        self.a_max = np.array([acceleration, acceleration, acceleration / leg_radius])
+        self.v = np.zeros(3)
+
+    def predict(self, u_body: np.ndarray, dt: float) -> None:
+        """Advance with the friction-limited velocity for ``dt`` s (mean over the step)."""
+        u = np.asarray(u_body, float)
+        up = (u * self.v >= 0) & (np.abs(u) > np.abs(self.v))  # speeding up (from rest too)
+        start = np.where(up, self.v, u)
+        end = np.where(up, np.sign(u) * np.minimum(np.abs(u), np.abs(self.v) + self.a_max * dt),
+                       u)
+        # Mean speed over the step of a ramp from `start` to `end` that then holds.
+        ramp = np.where(up & (self.a_max > 0), np.abs(end - start) / self.a_max, 0.0)
+        mean = np.where(ramp > 0, (start + end) / 2 * ramp / dt + end * (1 - ramp / dt), end)
+        self.estimator.predict(mean, dt)
+        self.v = end
+
+    def update(self, z: np.ndarray | None) -> None:
+        """Fuse a measurement (None: a dropout)."""
+        self.estimator.update(z)
+
+    @property
+    def mean(self) -> np.ndarray:
+        """The estimated pose [x, y, theta]."""
+        return self.estimator.mean
+
+
 def make_sensing(scenario: Scenario, built, seed: int) -> Sensing:
     """Camera and filter from the scenario's [camera] / [estimator] tables (none if absent)."""
     cam_cfg = getattr(scenario, "camera", None)
@@ -119,6 +159,11 @@ def make_sensing(scenario: Scenario, built, seed: int) -> Sensing:
     stop = getattr(getattr(scenario, "physics", None), "stop_distance", 0.0)
     if est_cfg is not None and est_cfg.kind != "none":
         estimator = make_estimator(est_cfg, camera, np.asarray(scenario.start, float))
+        robot = built.preset.robot
+        # Where the robot turns about is not known to the filter: any point under the platform.
+        estimator.rotation_lever = robot.platform_radius
+        estimator = FrictionLimitedPrediction(estimator, robot.friction * 9.81,
+                                              robot.leg_radius)
         stop = est_cfg.stop_distance
     return Sensing(camera=camera, estimator=estimator, stop_distance=stop)
 

@@ -70,14 +70,18 @@ class PoseKalmanFilter:
         measurement_cov: the camera's measurement covariance (3, 3), (m^2, m^2, rad^2).
         q0: initial mean (3,).
         cov0: initial covariance (3, 3) (default: ``measurement_cov``, i.e. q0 from a frame).
+        rotation_lever: m; a commanded rotation omega adds a translation error of std
+            |omega| * rotation_lever to x and y (body frame): the robot need not turn about its
+            reference point (the as-built one turns about a point ~1.6 mm away). 0: none.
 
     Raises:
         UserError: non-finite q0, or a covariance that is not symmetric positive definite.
     """
 
     def __init__(self, settings: FilterSettings, measurement_cov: np.ndarray, *,
-                 q0: np.ndarray, cov0: np.ndarray | None = None):
+                 q0: np.ndarray, cov0: np.ndarray | None = None, rotation_lever: float = 0.0):
         self.settings = settings
+        self.rotation_lever = float(rotation_lever)
         self.measurement_cov = _spd(measurement_cov, "measurement covariance")
         q = np.array(q0, float).reshape(3)
         if not np.all(np.isfinite(q)):
@@ -106,6 +110,7 @@ class PoseKalmanFilter:
         c, s = math.cos(self._q[2]), math.sin(self._q[2])
         g = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         sv = (self.settings.velocity_noise_ratio * np.abs(u)) ** 2
+        sv[:2] += (abs(u[2]) * self.rotation_lever) ** 2
         q_proc = np.diag(self._qc * dt) + (g * sv) @ g.T * dt**2
         self._q = self._q + d
         self._q[2] = wrap(self._q[2])
