@@ -63,6 +63,9 @@ class PhysicsSettings:
         preset: robot preset ("nominal" or "as-built"; checked when the model is built).
         record_every: timesteps between recorded samples (>= 1).
         stop_distance: m, stop when the true distance to the goal is under it (0: never).
+        u_max_cap: m/s, m/s, rad/s; the favoured law's u_max is the calibration's (constraint
+            (3)-(4)) capped by these, for the "other constraints" of the paper's Section II-B
+            (sensing rate, power). Default: no cap.
     """
 
     control_period: float = 0.01
@@ -70,6 +73,7 @@ class PhysicsSettings:
     preset: str = "as-built"
     record_every: int = 50
     stop_distance: float = 0.0
+    u_max_cap: tuple[float, float, float] = (math.inf, math.inf, math.inf)
 
 
 CAMERA_KINDS = ("none", "analytic", "rendered")

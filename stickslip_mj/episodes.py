@@ -74,6 +74,9 @@ def setup_for(scenario: Scenario, *, preset: str | None = None,
     phys = getattr(scenario, "physics", None)
     preset = preset or (phys.preset if phys is not None else DEFAULT_PRESET)
     u_max, source = physics_u_max(preset, scenario)
+    if phys is not None and np.any(np.isfinite(phys.u_max_cap)):
+        u_max = np.minimum(u_max, np.asarray(phys.u_max_cap, float))
+        source += " capped by [physics] u_max_cap"
     base = LoopSettings()
     settings = LoopSettings(
         control_period=phys.control_period if phys is not None else base.control_period,

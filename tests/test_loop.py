@@ -85,3 +85,25 @@ def test_jerkiness_of_simple_paths():
     corner = np.concatenate([line, line[-1] + np.stack([np.zeros(50), line[:, 0]], 1)[1:]])
     # One right angle over 20 mm of path: pi/2 / 0.02 m.
     assert path_jerkiness(corner) == pytest.approx(np.pi / 2 / 0.02, rel=1e-9)
+
+
+def test_section_v_filter_beats_the_camera_and_the_stop_rule_holds():
+    import dataclasses
+
+    sc = load_scenario(SCENARIOS / "paper_experiment.toml")
+    # The analytic camera has the rendered one's measured statistics (docs/experiment.md) and
+    # costs nothing, so the whole experiment runs here; the rendered one is tested in
+    # tests/test_camera.py.
+    # Start 7 mm from the target (the scenario's 40 mm takes 9 s at its 5 mm/s cap).
+    sc = dataclasses.replace(sc, camera=dataclasses.replace(sc.camera, kind="analytic"),
+                             start=np.array([-0.006, -0.004, 0.2]))
+    (r,) = run_physics(sc, ("favoured",), preset="as-built", t_end=6.0)
+    assert r.stopped_at is not None and not r.collided
+    fb = r.feedback_errors()
+    # The stop rule: the run ends at the first control instant whose estimated distance is
+    # under 100 um.
+    assert fb["estimated_final_distance_m"] < sc.estimator.stop_distance
+    est = np.hypot(*(r.used[:-1, :2] - r.goal[:2]).T)
+    assert np.all(est >= sc.estimator.stop_distance)
+    # At the camera frames the filtered pose is closer to the truth than the raw measurement.
+    assert fb["estimate_error_rms_at_frames_m"] < fb["measurement_error_rms_m"]
