@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -184,13 +185,18 @@ def path_jerkiness(xy: np.ndarray, min_move: float = 0.5e-6) -> float:
     return float(turn.sum() / n.sum())
 
 
-class Estimator:
+class Estimator(Protocol):
     """What a closed loop needs from a state estimator (stickslip_mj.estimation)."""
 
-    def predict(self, u_body: np.ndarray, dt: float) -> None: ...  # noqa: D102
-    def update(self, z: np.ndarray | None) -> None: ...  # noqa: D102
+    def predict(self, u_body: np.ndarray, dt: float) -> None:
+        """Advance by holding the commanded body velocity for dt seconds."""
+
+    def update(self, z: np.ndarray | None) -> None:
+        """Fuse a measured pose (None: no frame)."""
+
     @property
-    def mean(self) -> np.ndarray: ...  # noqa: D102
+    def mean(self) -> np.ndarray:
+        """The estimated pose [x, y, theta]."""
 
 
 @dataclass
