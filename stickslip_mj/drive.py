@@ -250,10 +250,3 @@ class Drive:
             st.level = float(seg[-1])
             i += m
         return out
-
-
-def soft_start(t: np.ndarray, t_ramp: float) -> np.ndarray:
-    """Share of the target amplitude and frequency at times ``t`` for a linear soft start, (n,)."""
-    if t_ramp <= 0:
-        return np.ones_like(t)
-    return np.clip(t / t_ramp, 0.0, 1.0)

@@ -284,8 +284,6 @@ def contact_forces(built: BuiltModel, sensordata: np.ndarray) -> np.ndarray:
     return out
 
 
-ControlFn = Callable[[int, int], np.ndarray]
-
 
 def run_open_loop(models: BuiltModel | Sequence[BuiltModel],
                   commands: dict[Axis, AxisCommand] | Sequence[dict[Axis, AxisCommand]],
