@@ -20,6 +20,7 @@ import numpy as np
 from stickslip_mj.drive import Axis, AxisCommand
 from stickslip_mj.laws import (
     DriveSetting,
+    LinearFit,
     amplitude_sweep,
     back_slip,
     flyback_threshold,
@@ -53,7 +54,6 @@ def main() -> None:
         for f, v, s in zip(sw.frequency, sw.velocity, sw.step, strict=True):
             print(f"{axis.value:>6s} | {f:7.0f} | {v * k:18.4f} | {s * 1e3 * k:18.4f}")
         band = sw.frequency <= BAND[-1]
-        from stickslip_mj.laws import LinearFit
         fit = LinearFit.of(sw.frequency[band], sw.velocity[band])
         print(f"{axis.value:>6s}   band {BAND[0]}-{BAND[-1]} Hz: slope {fit.slope * k * 1e3:.4f} "
               f"(um or mrad per cycle), R^2 = {fit.r2:.5f}; top of band "

@@ -25,7 +25,7 @@ from stickslip_mj.calibration import InverseMap
 from stickslip_mj.drive import Axis, AxisCommand, Drive, Mode
 from stickslip_mj.model import BuiltModel
 from stickslip_mj.sim import Recorder, Runner
-from stickslip_mj.trajectory import Trajectory
+from stickslip_mj.trajectory import Trajectory, to_body
 
 REACH_DISTANCE = 1e-4  # m, the paper's 100 um
 
@@ -126,10 +126,7 @@ class LoopResult:
         if len(self.t) < 2:
             return 0.0
         period = float(self.t[1] - self.t[0])
-        d = np.diff(self.pose, axis=0)
-        th = self.pose[:-1, 2]
-        c, s_ = np.cos(th), np.sin(th)
-        body = np.stack([c * d[:, 0] + s_ * d[:, 1], -s_ * d[:, 0] + c * d[:, 1], d[:, 2]], 1)
+        body = to_body(np.diff(self.pose, axis=0), self.pose[:-1, 2])
         req = self.u[:-1] * period
         w = np.array([1.0, 1.0, heading_length])
         err = np.linalg.norm((body - req) * w, axis=1)

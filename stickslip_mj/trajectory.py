@@ -28,6 +28,12 @@ def quat_from_yaw(theta: float) -> np.ndarray:
     return np.array([np.cos(theta / 2), 0.0, 0.0, np.sin(theta / 2)])
 
 
+def to_body(d: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """World displacements [dx, dy, dtheta] (n, 3) in the body frame at headings (n,), (n, 3)."""
+    c, s = np.cos(heading), np.sin(heading)
+    return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]], axis=1)
+
+
 @dataclass(frozen=True)
 class Trajectory:
     """A recorded episode, sampled every ``meta['record_every']`` timesteps.
@@ -85,12 +91,8 @@ class Trajectory:
         """
         if self.duration <= 0:
             return np.zeros(3)
-        d = np.diff(self.pose, axis=0)
         th = 0.5 * (self.pose[1:, 2] + self.pose[:-1, 2])
-        c, s = np.cos(th), np.sin(th)
-        ux = c * d[:, 0] + s * d[:, 1]
-        uy = -s * d[:, 0] + c * d[:, 1]
-        return np.array([ux.sum(), uy.sum(), d[:, 2].sum()]) / self.duration
+        return to_body(np.diff(self.pose, axis=0), th).sum(axis=0) / self.duration
 
     def save(self, path: str | os.PathLike) -> pathlib.Path:
         """Write to ``path`` (.npz) through a temporary file and a rename."""
