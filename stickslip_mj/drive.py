@@ -2,8 +2,9 @@
 
 Each favoured body axis (x, y, theta) has its own waveform generator. In **stepping** (coarse)
 mode it is a sawtooth of peak amplitude A: a slow ramp across [-A, +A] and a fast flyback whose
-duration is the swing 2A divided by the amplifier's slew rate (not a fixed fraction of the
-period). In **scanning** (fine) mode the axis level moves at a commanded rate within the stroke and
+duration is the swing 2A divided by the amplifier's slew rate, stretched to one period of the
+tube's first bending mode when that is longer (a shaped flyback, :func:`flyback_time`), and
+never a fixed fraction of the period. In **scanning** (fine) mode the axis level moves at a commanded rate within the stroke and
 never flies back. The phase is continuous when frequency or amplitude change between chunks, and
 the level is continuous when the mode changes.
 
@@ -122,8 +123,12 @@ def validate_stepping(frequency: float, amplitude: float, *, rated_voltage: floa
 
 
 def flyback_time(amplitude: float, amplifier: Amplifier) -> float:
-    """Flyback duration of a sawtooth of peak ``amplitude``: swing / slew rate, s."""
-    return 2.0 * amplitude / amplifier.slew_rate
+    """Flyback duration of a sawtooth of peak ``amplitude``, s.
+
+    The swing over the slew rate, stretched to the amplifier's shaped minimum
+    (``Amplifier.min_flyback``: one period of the tube's bending mode) when it is faster.
+    """
+    return max(2.0 * amplitude / amplifier.slew_rate, amplifier.min_flyback)
 
 
 @dataclass

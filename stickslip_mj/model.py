@@ -87,6 +87,9 @@ def apply_preset(spec: mujoco.MjSpec, preset: Preset) -> None:
     opt.tolerance = num.tolerance
     opt.iterations = num.iterations
     opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    opt.integrator = _INTEGRATORS[num.integrator]
+    d = num.contact_impedance
+    solimp = [d, d, 0.001, 0.5, 2.0]
 
     plat = _element(spec.body, "body", "platform")
     height = robot.foot_radius + tube.length + robot.platform_thickness / 2
@@ -104,7 +107,7 @@ def apply_preset(spec: mujoco.MjSpec, preset: Preset) -> None:
         foot = _element(spec.geom, "geom", f"foot{i}")
         foot.size = [robot.foot_radius, 0.0, 0.0]
         foot.friction = [robot.friction * imp.friction_scale[i], 0.0, 0.0]
-        foot.solref = [num.solref_timeconst, num.solref_dampratio]
+        foot.solimp = solimp
         # Electrode axes: radial and tangential at the leg's angle, turned by the misalignment.
         ang = robot.leg_angles[i] + imp.electrode_angle[i]
         c, s = math.cos(ang), math.sin(ang)
@@ -115,7 +118,7 @@ def apply_preset(spec: mujoco.MjSpec, preset: Preset) -> None:
             stiffness[0] = tube.stiffness
             joint.stiffness = stiffness
             damping = np.zeros(len(joint.damping))
-            damping[0] = tube.damping
+            damping[0] = robot.tube_damping
             joint.damping = damping
             act = _element(spec.actuator, "actuator", f"leg{i}_{axis}")
             gain = np.zeros(10)
@@ -126,8 +129,34 @@ def apply_preset(spec: mujoco.MjSpec, preset: Preset) -> None:
             dyn = np.zeros(10)
             dyn[0] = amp.bandwidth_tau
             act.dynprm = dyn
-    plate = _element(spec.geom, "geom", "plate")
-    plate.solref = [num.solref_timeconst, num.solref_dampratio]
+    _element(spec.geom, "geom", "plate").solimp = solimp
+
+
+def contact_solref(model: mujoco.MjModel, preset: Preset) -> tuple[float, float]:
+    """The feet's solref in MuJoCo's stiffness/damping form, (-K, -B).
+
+    MuJoCo's direct solref is per unit of constraint-space mass: with an impedance d << 1 the
+    contact force is (K r + B v) / A, where A is MuJoCo's diagonal estimate of the contact's
+    inverse inertia (the foot body's translational ``body_invweight0``, the plate being static).
+    So K = k_n A and B = c_n A give the foot the normal stiffness k_n and damping c_n that
+    ``Robot`` computes from the materials.
+    """
+    robot = preset.robot
+    inv = float(model.body_invweight0[model.body(FOOT_GEOMS[0]).id][0])
+    return -robot.normal_stiffness * inv, -robot.normal_damping * inv
+
+
+def finish_model(model: mujoco.MjModel, preset: Preset) -> None:
+    """Set what needs the compiled model: the contact stiffness and damping of the feet."""
+    solref = contact_solref(model, preset)
+    for name in (*FOOT_GEOMS, "plate"):
+        model.geom_solref[model.geom(name).id] = solref
+
+
+_INTEGRATORS = {"implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+                "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+                "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+                "RK4": mujoco.mjtIntegrator.mjINT_RK4}
 
 
 def _element(find, kind: str, name: str):
@@ -164,4 +193,5 @@ def build_model(preset: Preset | str = "as-built", *, scene: pathlib.Path = SCEN
     except ValueError as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else "compile error"
         raise UserError(f"model file {scene} does not compile: {first}") from None
+    finish_model(model, preset)
     return BuiltModel(model=model, preset=preset, model_hash=files_hash(scene), scene=scene)

@@ -20,6 +20,7 @@ from stickslip_mj.errors import UserError
 # mass, referred to the tip: 33/140 ~ 0.2357 (Rayleigh) to 0.2427 (exact first mode); we use the
 # exact-mode value.
 CANTILEVER_TIP_MASS_FRACTION = 0.2427
+GRAVITY = 9.81  # m/s^2, as in the scene's <option gravity>
 
 
 @dataclass(frozen=True)
@@ -33,7 +34,8 @@ class PiezoTube:
         youngs_modulus: Y (short-circuit, Y11^E), Pa.
         density: kg/m^3.
         d31: transverse piezoelectric coefficient (magnitude), m/V.
-        damping: viscous damping of the tip mode (tube loss and epoxy bond), N*s/m.
+        quality_factor: mechanical quality factor Q_m of the ceramic, 1; it sets the viscous
+            damping of the tip mode (``Robot.tube_damping``).
         rated_voltage: largest |V| on one electrode pair, V.
     """
 
@@ -43,7 +45,7 @@ class PiezoTube:
     youngs_modulus: float = 63.0e9
     density: float = 7750.0
     d31: float = 1.71e-10
-    damping: float = 1.0
+    quality_factor: float = 75.0
     rated_voltage: float = 150.0
 
     @property
@@ -64,6 +66,11 @@ class PiezoTube:
         return 3 * self.youngs_modulus * self.second_moment / self.length**3
 
     @property
+    def axial_stiffness(self) -> float:
+        """Axial (length-wise) stiffness of the tube, Y*A/L, N/m."""
+        return self.youngs_modulus * self.section_area / self.length
+
+    @property
     def deflection_per_volt(self) -> float:
         """Free tip deflection per volt on one electrode pair, 2*sqrt(2)*d31*L^2/(pi*D*h), m/V."""
         return (2 * math.sqrt(2) * self.d31 * self.length**2
@@ -81,21 +88,66 @@ class PiezoTube:
 
 
 @dataclass(frozen=True)
-class Amplifier:
-    """The high-voltage amplifier driving every electrode pair.
+class Material:
+    """An isotropic elastic solid.
 
     Attributes:
-        slew_rate: largest |dV/dt|, V/s; sets the flyback duration (swing / slew_rate).
-        bandwidth_tau: first-order time constant of the amplifier into the tube's capacitance, s.
-        max_flyback_fraction: the flyback may take at most this share of a period.
-        dac_bits: resolution of the converter setting each channel's voltage over the rated
-            range (0: ideal, continuous); the drive's output is quantised to its step.
+        youngs_modulus: E, Pa.
+        poisson: Poisson's ratio nu, 1.
     """
 
-    slew_rate: float = 3.0e6
-    bandwidth_tau: float = 2.0e-5
-    max_flyback_fraction: float = 0.5
-    dac_bits: int = 16
+    youngs_modulus: float
+    poisson: float
+
+    @property
+    def shear_modulus(self) -> float:
+        """G = E / (2 (1 + nu)), Pa."""
+        return self.youngs_modulus / (2 * (1 + self.poisson))
+
+
+# Reference: sapphire/ruby (single-crystal Al2O3), E 345-470 GPa by orientation, nu 0.22-0.29
+# (Kyocera and Rubicon sapphire datasheets); polycrystal-averaged values.
+RUBY = Material(youngs_modulus=400e9, poisson=0.23)
+# Reference: soda-lime float glass, E 70-72 GPa, nu 0.22 (Pilkington / Saint-Gobain data).
+FLOAT_GLASS = Material(youngs_modulus=70e9, poisson=0.22)
+
+
+@dataclass(frozen=True)
+class Contact:
+    """Foot-on-plate contact materials and losses.
+
+    Attributes:
+        foot: material of the ball feet.
+        plate: material of the plate.
+        restitution: normal coefficient of restitution of a foot on the plate, 1; it sets the
+            contact damping ratio of the linearised spring-damper.
+    """
+
+    foot: Material = RUBY
+    plate: Material = FLOAT_GLASS
+    restitution: float = 0.97
+
+    @property
+    def effective_modulus(self) -> float:
+        """Hertz's E* = 1 / ((1 - nu1^2)/E1 + (1 - nu2^2)/E2), Pa."""
+        a, b = self.foot, self.plate
+        return 1.0 / ((1 - a.poisson**2) / a.youngs_modulus
+                      + (1 - b.poisson**2) / b.youngs_modulus)
+
+    @property
+    def effective_shear_modulus(self) -> float:
+        """Mindlin's G* = 1 / ((2 - nu1)/G1 + (2 - nu2)/G2), Pa."""
+        a, b = self.foot, self.plate
+        return 1.0 / ((2 - a.poisson) / a.shear_modulus + (2 - b.poisson) / b.shear_modulus)
+
+    @property
+    def damping_ratio(self) -> float:
+        """Damping ratio of a linear spring-damper with this restitution, 1.
+
+        e = exp(-zeta pi / sqrt(1 - zeta^2)), so zeta = -ln e / sqrt(pi^2 + ln^2 e).
+        """
+        le = math.log(self.restitution)
+        return -le / math.sqrt(math.pi**2 + le**2)
 
 
 @dataclass(frozen=True)
@@ -112,6 +164,7 @@ class Robot:
         foot_radius: ruby ball radius, m.
         foot_density: kg/m^3.
         friction: foot-on-glass sliding friction coefficient.
+        contact: materials and losses of the foot-on-plate contact.
     """
 
     tube: PiezoTube = field(default_factory=PiezoTube)
@@ -124,6 +177,49 @@ class Robot:
     foot_radius: float = 0.5e-3
     foot_density: float = 3980.0
     friction: float = 0.15
+    contact: Contact = field(default_factory=Contact)
+
+    @property
+    def foot_load(self) -> float:
+        """Static normal load of one foot on the plate, m g / 3, N."""
+        return self.total_mass * GRAVITY / 3
+
+    @property
+    def contact_radius(self) -> float:
+        """Hertz contact radius at the static load, a = (3 W R / 4 E*)^(1/3), m."""
+        return (3 * self.foot_load * self.foot_radius
+                / (4 * self.contact.effective_modulus)) ** (1 / 3)
+
+    @property
+    def hertz_stiffness(self) -> float:
+        """Normal contact stiffness linearised at the static load, k = 2 E* a, N/m."""
+        return 2 * self.contact.effective_modulus * self.contact_radius
+
+    @property
+    def mindlin_stiffness(self) -> float:
+        """Tangential (no-slip) contact stiffness at the static load, 8 G* a, N/m."""
+        return 8 * self.contact.effective_shear_modulus * self.contact_radius
+
+    @property
+    def normal_stiffness(self) -> float:
+        """Vertical stiffness under one foot: Hertz contact in series with the tube's axial
+        stiffness, N/m."""
+        return 1.0 / (1.0 / self.hertz_stiffness + 1.0 / self.tube.axial_stiffness)
+
+    @property
+    def normal_damping(self) -> float:
+        """Viscous damping of one foot's normal spring, 2 zeta sqrt(k m/3), N*s/m.
+
+        The mass is the robot's share per foot (the heave mode), so that a foot's impact
+        rebounds with the contact's coefficient of restitution.
+        """
+        return (2 * self.contact.damping_ratio
+                * math.sqrt(self.normal_stiffness * self.total_mass / 3))
+
+    @property
+    def tube_damping(self) -> float:
+        """Viscous damping of the tip mode from the ceramic's Q_m, sqrt(k m_tip) / Q, N*s/m."""
+        return math.sqrt(self.tube.stiffness * self.tip_mass) / self.tube.quality_factor
 
     @property
     def tip_mass(self) -> float:
@@ -162,6 +258,29 @@ class Robot:
         """Leg attachment points in the platform frame, (3, 2), m."""
         a = np.asarray(self.leg_angles)
         return self.leg_radius * np.stack([np.cos(a), np.sin(a)], axis=1)
+
+
+@dataclass(frozen=True)
+class Amplifier:
+    """The high-voltage amplifier driving every electrode pair.
+
+    Attributes:
+        slew_rate: largest |dV/dt|, V/s; sets the flyback duration (swing / slew_rate).
+        bandwidth_tau: first-order time constant of the amplifier into the tube's capacitance, s.
+        min_flyback: shortest flyback, s: the drive stretches a faster flyback to this duration.
+            A ramp lasting one period of the tube's first bending mode leaves an undamped mode
+            with no residual vibration (input shaping); the default is that period for the
+            nominal tube (``Robot.tip_resonance_hz``). 0 leaves the flyback slew-limited.
+        max_flyback_fraction: the flyback may take at most this share of a period.
+        dac_bits: resolution of the converter setting each channel's voltage over the rated
+            range (0: ideal, continuous); the drive's output is quantised to its step.
+    """
+
+    slew_rate: float = 3.0e6
+    bandwidth_tau: float = 2.0e-5
+    min_flyback: float = field(default_factory=lambda: 1.0 / Robot().tip_resonance_hz)
+    max_flyback_fraction: float = 0.5
+    dac_bits: int = 16
 
 
 @dataclass(frozen=True)
@@ -219,21 +338,25 @@ class Numerics:
 
     Attributes:
         timestep: s.
-        solref_timeconst: contact time constant, s (clamped by MuJoCo to >= 2 timesteps).
-        solref_dampratio: contact damping ratio.
+        contact_impedance: MuJoCo's constraint impedance d of the foot contacts (solimp with
+            dmin = dmax = d). With the stiffness/damping form of solref, a soft constraint of
+            small d is the penalty spring-damper (k_n, c_n) of ``Robot`` to a relative error of
+            d; the foot's static penetration is (1 - d) W / k_n.
         impratio: frictional-to-normal impedance ratio (elliptic cones).
-        noslip_iterations: post-solve no-slip iterations.
+        noslip_iterations: post-solve no-slip iterations: they solve the friction forces without
+            regularisation, so a stuck foot does not creep.
         tolerance: constraint-solver tolerance.
         iterations: largest number of solver iterations.
+        integrator: MuJoCo integrator name (``implicitfast``, ``Euler``, ``implicit``, ``RK4``).
     """
 
-    timestep: float = 1.0e-6
-    solref_timeconst: float = 2.0e-6
-    solref_dampratio: float = 1.0
-    impratio: float = 100.0
-    noslip_iterations: int = 0
+    timestep: float = 2.0e-6
+    contact_impedance: float = 1.0e-3
+    impratio: float = 1.0
+    noslip_iterations: int = 3
     tolerance: float = 1e-10
     iterations: int = 50
+    integrator: str = "implicitfast"
 
 
 @dataclass(frozen=True)

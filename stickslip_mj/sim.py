@@ -14,6 +14,7 @@ plate are raised as :class:`~stickslip_mj.errors.SimulationError`, never returne
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -28,7 +29,7 @@ from stickslip_mj.errors import SimulationError, UserError
 from stickslip_mj.model import CHANNELS, FOOT_GEOMS, BuiltModel
 from stickslip_mj.trajectory import Trajectory, quat_from_yaw, yaw_from_quat
 
-SETTLE_TIME = 5e-3  # s at zero volts before an episode: the feet take their static loads
+SETTLE_TIME = 20e-3  # s at zero volts before an episode: the feet take their static loads
 CHUNK_TIME = 2e-3  # s of simulated time per C call (a trade of memory against call overhead)
 # A platform more than this above its resting height, or tilted more than MAX_TILT, has left the
 # regime the model describes (feet on the plate); the run is reported as diverged.
@@ -54,8 +55,22 @@ class Chunk:
 
 
 def settled_state(built: BuiltModel) -> np.ndarray:
-    """Full physics state after SETTLE_TIME at rest with zero volts, (nstate,)."""
-    m = built.model
+    """Full physics state at rest on the plate with zero volts, (nstate,).
+
+    The robot is let down onto its feet in a copy of the model whose tube and contact dampers
+    are raised to critical, so that it comes to its static equilibrium (the same springs and
+    loads, so the same rest) within SETTLE_TIME; the velocities are then zeroed. With the
+    light damping of the real materials (Q_m 75, restitution 0.97) the drop would ring for
+    tens of milliseconds into the episode.
+    """
+    m = copy.copy(built.model)
+    legs = [m.jnt_dofadr[m.joint(n).id] for n in CHANNELS]
+    critical = 2.0 * np.sqrt(m.jnt_stiffness[[m.joint(n).id for n in CHANNELS]]
+                             * built.preset.robot.tip_mass)
+    m.dof_damping[legs] = critical
+    for g in range(m.ngeom):
+        if m.geom_solref[g, 0] < 0:  # stiffness/damping form: B = 2 sqrt(K) is critical
+            m.geom_solref[g, 1] = -2.0 * math.sqrt(-m.geom_solref[g, 0])
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
     nstep = int(round(SETTLE_TIME / m.opt.timestep))
@@ -64,6 +79,7 @@ def settled_state(built: BuiltModel) -> np.ndarray:
     states, _ = mj_rollout.rollout(m, d, state0[None], np.zeros((1, nstep, m.nu)))
     state = states[0, -1].copy()
     state[0] = 0.0  # the episode clock starts when the drive does
+    state[1 + m.nq:1 + m.nq + m.nv] = 0.0
     return state
 
 

@@ -18,7 +18,14 @@ import mujoco
 import numpy as np
 
 from stickslip_mj.errors import UserError
-from stickslip_mj.model import SCENE_XML, BuiltModel, apply_preset, files_hash, load_spec
+from stickslip_mj.model import (
+    SCENE_XML,
+    BuiltModel,
+    apply_preset,
+    files_hash,
+    finish_model,
+    load_spec,
+)
 from stickslip_mj.params import Preset, get_preset
 
 WALL_SEGMENTS = 24  # a 60 mm ring in 24 chords deviates by at most 0.5 mm
@@ -153,4 +160,5 @@ def build_navigation_model(preset: Preset | str, world, *, obstacle_kind: str = 
     except ValueError as exc:
         raise UserError(f"navigation scene does not compile: {str(exc).splitlines()[0]}"
                         ) from None
+    finish_model(model, preset)
     return BuiltModel(model=model, preset=preset, model_hash=files_hash(scene), scene=scene)

@@ -45,11 +45,17 @@ def test_presets_compile_and_step_without_warnings(preset):
     built = build_model(preset)
     m = built.model
     d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    z0 = float(d.qpos[2])
+    rise = 0.0
     for _ in range(3000):
         d.ctrl[:] = 150.0 * np.sign(np.sin(2 * np.pi * 300.0 * d.time))
         mujoco.mj_step(m, d)
+        rise = max(rise, float(d.qpos[2]) - z0)
     assert all(w.number == 0 for w in d.warning)
-    assert d.ncon == 3  # the three feet stay on the plate
+    # The feet may hop under a square wave (the contact is Hertz-stiff and lightly damped), but
+    # the robot stays on them: a full 22 um stroke cannot lift the platform by more than that.
+    assert rise < 22e-6
 
 
 def test_every_element_is_named(nominal):

@@ -17,10 +17,11 @@
 <mujoco model="miniman3">
   <compiler angle="radian" autolimits="true" meshdir="assets"/>
 
-  <!-- timestep 1 us, contact time constant 2 timesteps, elliptic cones, impratio 100 keep the
-       friction creep far below one step (README.md, "Numerical convergence"). -->
-  <option timestep="1e-6" integrator="implicitfast" cone="elliptic" impratio="100"
-          tolerance="1e-10" iterations="50" noslip_iterations="0" gravity="0 0 -9.81"/>
+  <!-- timestep 2 us: the cheapest within 2% of the finest (README.md, "Numerical convergence").
+       Elliptic cones with 3 no-slip iterations: the friction forces are solved without
+       regularisation, so a stuck foot does not creep; impratio then has no effect (1). -->
+  <option timestep="2e-6" integrator="implicitfast" cone="elliptic" impratio="1"
+          tolerance="1e-10" iterations="50" noslip_iterations="3" gravity="0 0 -9.81"/>
 
   <asset>
     <mesh name="platform" file="platform.stl"/>
@@ -38,10 +39,18 @@
         <geom type="mesh" contype="0" conaffinity="0" group="2" density="0"/>
       </default>
       <default class="collision">
-        <!-- Priority 1: the foot's friction and solref are the ones used against the plate.
-             solref time constant 2 us = 2 timesteps, critically damped (README, "Numerical
-             convergence"). -->
-        <geom group="3" condim="3" priority="1" solref="2e-6 1"/>
+        <!-- Priority 1: the foot's friction, solref and solimp are the ones used against the
+             plate. The contact is a penalty spring-damper from the materials: solimp d = 0.001
+             (constant) and solref in MuJoCo's stiffness/damping form, (-k_n A, -c_n A), with
+             A = 1/kg the foot body's translational inverse weight (body_invweight0, computed by
+             the compiler; stickslip_mj.model.contact_solref sets it for each preset).
+             Reference: Hertz, ruby (E 400 GPa, nu 0.23) on float glass (70 GPa, 0.22), 1 mm
+             ball under 98.1 mN: a = 8.37 um, k = 2 E* a = 1.049e6 N/m, in series with the
+             tube's axial stiffness Y A / L = 4.29e6 N/m: k_n = 8.430e5 N/m.
+             Reference: restitution 0.97 (glass and ceramic spheres, Foerster et al. 1994):
+             zeta = 0.0097, c_n = 2 zeta sqrt(k_n m / 3) = 1.780 N s/m. -->
+        <geom group="3" condim="3" priority="1" solref="-2.74168e10 -57901.1"
+              solimp="0.001 0.001 0.001 0.5 2"/>
         <default class="foot">
           <!-- Reference: ruby ball, 1 mm diameter (standard precision ball).
                Estimate: ruby (Al2O3) on float glass, dry: mu = 0.15 (sapphire-on-glass
@@ -52,11 +61,11 @@
       <default class="tube">
         <!-- Estimate: first bending mode of a PZT-5A tube, L = 12 mm, D = 1.5 mm, wall 0.2 mm,
              Y = 63 GPa: stiffness 3*Y*I/L^3 = 19320 N/m (I = 1.766e-13 m^4).
-             Estimate: damping 1.0 N*s/m, the loss of the epoxy bond and the tube together, set for
-             a body-on-legs mode damping ratio of ~0.036 (Q ~ 14, assembled piezo structures);
-             the tip mode is then damped at zeta = 0.79. Slide range is unlimited: the stroke is
-             set by the drive voltage (+-11.1 um at 150 V). -->
-        <joint type="slide" stiffness="19319.6" damping="1.0" limited="false"/>
+             Reference: mechanical quality factor Q_m = 75 (PZT-5A datasheets, 60-100): damping
+             sqrt(k m_tip) / Q_m = 8.39517e-3 N*s/m, zeta = 1/(2 Q_m) = 0.0067 on the tip mode.
+             Slide range is unlimited: the stroke is set by the drive voltage (+-11.1 um at
+             150 V). -->
+        <joint type="slide" stiffness="19319.6" damping="8.39517e-3" limited="false"/>
       </default>
       <default class="piezo">
         <!-- Estimate: gain k*g = 1.42768e-3 N/V, with free tip deflection

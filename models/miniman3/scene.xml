@@ -24,7 +24,7 @@
     <!-- Reference: float glass plate. Its friction is below the foot's so that the foot's value
          (priority 1) is the one used either way. -->
     <geom name="plate" type="plane" size="0.1 0.1 0.001" material="glass" friction="0.1 0 0"
-          solref="2e-6 1" group="3"/>
+          solref="-2.74168e10 -57901.1" solimp="0.001 0.001 0.001 0.5 2" group="3"/>
     <!-- Estimate: CCD at 0.3 m above the plate; fovy chosen so that the image spans 0.14 m. -->
     <camera name="top" pos="0 0 0.3" xyaxes="1 0 0 0 1 0" fovy="26.3"/>
     <camera name="oblique" pos="0 -0.09 0.07" xyaxes="1 0 0 0 0.6 0.8" fovy="45"/>
