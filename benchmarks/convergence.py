@@ -1,11 +1,14 @@
-"""Numerical convergence of the stick-slip step, one setting at a time around the defaults.
+"""Numerical convergence of the stick-slip step: the settings studied jointly, with their cost.
 
-The settings: timestep, contact time constant, impratio, no-slip iterations, solver tolerance.
-
-For each setting the step per cycle is measured for three drives (x at 600 Hz and 1000 Hz,
-theta at 600 Hz, all at 150 V, nominal robot) and compared with the finest value of that
-setting. The defaults (stickslip_mj.params.Numerics) must be the cheapest settings whose steps lie
-within 2% of the finest. Prints a table; `--quick` runs fewer values.
+Joint grid: timestep x (no-slip iterations, impratio), then the integrator and the friction cone
+at the default timestep. For each setting the step per cycle is measured for four drives (x at
+600 Hz and 1000 Hz, 150 V; x at 350 Hz, 90 V; theta at 600 Hz, 150 V; nominal robot) together
+with the largest platform lift and the cost (us of wall time per simulated step, one thread).
+The reference is the finest setting (smallest timestep, no-slip on). The default
+(stickslip_mj.params.Numerics) must be the cheapest setting whose steps lie within 2% of the
+reference at the regular drive points; the x 1000 Hz point lies in the rocking regime, where
+the mean step over a window depends on the last bits of the state (shown by perturbing the
+timestep by one part in 1e12), so its spread is printed instead.
 
     python benchmarks/convergence.py [--quick]
 """
@@ -22,38 +25,23 @@ from stickslip_mj.laws import DriveSetting, measure
 from stickslip_mj.model import build_model
 from stickslip_mj.params import Numerics, get_preset
 
-DRIVES = (DriveSetting.single(Axis.X, 600, 150), DriveSetting.single(Axis.X, 1000, 150),
-          DriveSetting.single(Axis.THETA, 600, 150))
-LABELS = ("x 600 Hz [um]", "x 1000 Hz [um]", "theta 600 Hz [mrad]")
-SCALE = (1e6, 1e6, 1e3)
+DRIVES = (DriveSetting.single(Axis.X, 600, 150), DriveSetting.single(Axis.X, 350, 90),
+          DriveSetting.single(Axis.THETA, 600, 150), DriveSetting.single(Axis.X, 1000, 150))
+LABELS = ("x 600 Hz um", "x 350/90V um", "th 600 mrad", "x 1 kHz um")
+SCALE = (1e6, 1e6, 1e3, 1e6)
+REGULAR = slice(0, 3)  # the points held to the 2% rule
+WINDOW = 0.03
 
 
-def steps_for(**numerics) -> tuple[np.ndarray, float, float]:
-    preset = get_preset("nominal").with_numerics(**numerics)
-    built = build_model(preset)
+def run(**numerics) -> tuple[np.ndarray, float, float]:
+    """Steps, largest lift (m) and cost (us per simulated step) at these settings."""
+    built = build_model(get_preset("nominal").with_numerics(**numerics))
     t = time.perf_counter()
-    res = measure(built, DRIVES, nthread=2)
+    res = measure(built, DRIVES, nthread=1, window=WINDOW)
     wall = time.perf_counter() - t
-    lift = max(r.max_lift for r in res)
-    return np.array([r.step_per_cycle for r in res]), wall, lift
-
-
-def study(name: str, values, fixed: dict, finest_first: bool = True) -> list[tuple]:
-    rows = []
-    for v in values:
-        kw = dict(fixed)
-        kw.update(v if isinstance(v, dict) else {name: v})
-        steps, wall, lift = steps_for(**kw)
-        rows.append((v, steps, wall, lift))
-    ref = rows[0][1] if finest_first else rows[-1][1]
-    print(f"\n{name} (reference: {rows[0][0] if finest_first else rows[-1][0]})")
-    head = " | ".join(f"{lab:>18s}" for lab in LABELS)
-    print(f"{'value':>28s} | {head} | {'max dev':>8s} | {'wall s':>6s} | {'lift um':>7s}")
-    for v, steps, wall, lift in rows:
-        dev = np.max(np.abs(steps / ref - 1))
-        cells = " | ".join(f"{s * k:18.4f}" for s, k in zip(steps, SCALE, strict=True))
-        print(f"{str(v):>28s} | {cells} | {dev:8.2%} | {wall:6.2f} | {lift * 1e6:7.3f}")
-    return rows
+    nstep = len(DRIVES) * (0.06 + WINDOW) / built.model.opt.timestep
+    return (np.array([r.step_per_cycle for r in res]), max(r.max_lift for r in res),
+            wall / nstep * 1e6)
 
 
 def main() -> None:
@@ -62,16 +50,37 @@ def main() -> None:
     args = ap.parse_args()
     d = Numerics()
     print(f"defaults: {d}")
-    base = dict(timestep=d.timestep, solref_timeconst=d.solref_timeconst, impratio=d.impratio,
-                noslip_iterations=d.noslip_iterations, tolerance=d.tolerance)
-    # Timestep halving, contact time constant at its floor of two timesteps each time.
-    dts = [0.5e-6, 1e-6, 2e-6, 4e-6] if not args.quick else [1e-6, 2e-6, 4e-6]
-    study("timestep", [dict(timestep=h, solref_timeconst=2 * h) for h in dts], base)
-    study("solref_timeconst", [2e-6, 4e-6, 8e-6, 16e-6, 32e-6],
-          dict(base, timestep=1e-6))
-    study("impratio", [1000, 300, 100, 30, 10], base)
-    study("noslip_iterations", [3, 1, 0], base)
-    study("tolerance", [1e-12, 1e-10, 1e-8, 1e-6], base)
+    dts = [0.5e-6, 1e-6, 2e-6, 5e-6, 10e-6] if not args.quick else [1e-6, 2e-6, 5e-6]
+    settings = [dict(timestep=h, noslip_iterations=ns, impratio=imp)
+                for h in dts for ns, imp in ((d.noslip_iterations, d.impratio), (0, 100.0))]
+    base = dict(timestep=d.timestep, noslip_iterations=d.noslip_iterations, impratio=d.impratio)
+    settings += [dict(base, integrator="Euler"), dict(base, integrator="RK4"),
+                 dict(base, noslip_iterations=10)]
+    print(f"reference: {settings[0]}")
+    head = " | ".join(f"{lab:>12s}" for lab in LABELS)
+    print(f"{'setting':>52s} | {head} | {'dev (reg.)':>10s} | {'lift um':>7s} | {'us/step':>7s}"
+          f" | {'RT':>5s}")
+    ref = None
+    for kw in settings:
+        steps, lift, cost = run(**kw)
+        ref = steps if ref is None else ref
+        dev = np.max(np.abs(steps[REGULAR] / ref[REGULAR] - 1))
+        cells = " | ".join(f"{s * k:12.4f}" for s, k in zip(steps, SCALE, strict=True))
+        label = ", ".join(f"{k}={v:g}" if not isinstance(v, str) else f"{k}={v}"
+                          for k, v in kw.items())
+        rt = kw["timestep"] * 1e6 / cost
+        print(f"{label:>52s} | {cells} | {dev:10.2%} | {lift * 1e6:7.3f} | {cost:7.2f} | "
+              f"{rt:5.3f}", flush=True)
+    # Sensitivity of the rocking-regime point to the last bits of the timestep.
+    spread = []
+    for eps in (0.0, 1e-12, -1e-12, 2e-12):
+        h = d.timestep * (1 + eps)
+        built = build_model(get_preset("nominal").with_numerics(timestep=h))
+        r = measure(built, DRIVES[3:], nthread=1, window=0.1)[0]
+        spread.append(r.step_per_cycle)
+    s = np.array(spread) * 1e6
+    print(f"\nx 1 kHz, 150 V, 0.1 s window, timestep x (1 + {{0, 1e-12, -1e-12, 2e-12}}): "
+          f"{', '.join(f'{v:.3f}' for v in s)} um (spread {np.ptp(s) / s.mean():.1%})")
 
 
 if __name__ == "__main__":

@@ -220,11 +220,12 @@ class Drift:
 
 
 def standstill_drift(model: BuiltModel, volts: Sequence[float], *, duration: float = 1.0,
-                     ramp: float = 0.02, nthread: int = 1) -> Drift:
+                     ramp: float = 0.1, nthread: int = 1) -> Drift:
     """Ramp the channels slowly to ``volts`` (6,), settle, then hold and measure the creep.
 
-    The ramp (``ramp`` s) and a settling time of the same length come first; the drift is
-    measured over the following ``duration`` s.
+    The ramp (``ramp`` s; the default spans 22 periods of the body-on-legs mode, so it leaves
+    that lightly damped mode nearly at rest) and a settling time of the same length come first;
+    the drift is measured over the following ``duration`` s.
     """
     runner = Runner(model, nthread=nthread, record_every=50)
     runner.reset()
@@ -234,12 +235,17 @@ def standstill_drift(model: BuiltModel, volts: Sequence[float], *, duration: flo
     share = np.arange(1, nr + 1)[:, None] / nr
     runner.step(share * v)
     runner.step(np.tile(v, (nr, 1)))
-    start = runner.current_poses()[0].copy()
-    chunk = int(round(0.02 / dt)) // 50 * 50
-    nchunks = max(1, int(round(duration / (chunk * dt))))
+    average = 10.0 / model.preset.robot.body_resonance_hz  # ten periods of the body mode
+    chunk = int(round(average / dt)) // 50 * 50
     hold = np.tile(v, (chunk, 1))
-    for _ in range(nchunks):
+    nchunks = max(2, int(round(duration / (chunk * dt))))
+    # The platform rings on its legs (221 Hz, Q ~ 1600 with the ceramic's own loss): compare
+    # the mean poses of the first and the last such windows of the hold, not two instants, so
+    # the ringing does not read as drift.
+    first = runner.poses(runner.step(hold).qpos[0]).mean(axis=0)
+    for _ in range(nchunks - 2):
         runner.step(hold)
-    end = runner.current_poses()[0]
-    return Drift(nchunks * chunk * dt, float(np.hypot(*(end[:2] - start[:2]))),
-                 float(abs(end[2] - start[2])))
+    last = runner.poses(runner.step(hold).qpos[0]).mean(axis=0)
+    return Drift((nchunks - 1) * chunk * dt, float(np.hypot(*(last[:2] - first[:2]))),
+                 float(abs(last[2] - first[2])))
+

@@ -202,8 +202,7 @@ class Robot:
 
     @property
     def normal_stiffness(self) -> float:
-        """Vertical stiffness under one foot: Hertz contact in series with the tube's axial
-        stiffness, N/m."""
+        """Vertical stiffness under one foot, N/m: Hertz in series with the tube's axial one."""
         return 1.0 / (1.0 / self.hertz_stiffness + 1.0 / self.tube.axial_stiffness)
 
     @property

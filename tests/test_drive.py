@@ -22,7 +22,26 @@ from stickslip_mj.params import Amplifier, Robot
 
 DT = 1e-6
 # The waveform shapes are checked with an ideal converter; the DAC step is tested on its own.
-ROBOT, AMP = Robot(), Amplifier(dac_bits=0)
+# An unshaped amplifier (flyback set by the slew rate alone) for the waveform-shape tests; the
+# shaped flyback has its own test below.
+ROBOT, AMP = Robot(), Amplifier(dac_bits=0, min_flyback=0.0)
+
+
+def test_shaped_flyback_lasts_one_tip_period_at_least():
+    amp = Amplifier()
+    period = 1.0 / ROBOT.tip_resonance_hz
+    assert amp.min_flyback == pytest.approx(period, rel=1e-12)
+    assert flyback_time(150.0, amp) == pytest.approx(period, rel=1e-12)  # 100 us slewed
+    assert flyback_time(10.0, amp) == pytest.approx(period, rel=1e-12)
+    slow = Amplifier(slew_rate=1e6)  # 300 us slewed: longer than the period, kept
+    assert flyback_time(150.0, slow) == pytest.approx(300e-6, rel=1e-12)
+    w = Drive(ROBOT, Amplifier(dac_bits=0)).generate(
+        {Axis.X: AxisCommand.stepping(1000.0, 150.0, 1)}, 2000, DT)[:, 1]
+    dw = np.diff(w)
+    # The flyback runs against the ramp: the rarer sign of the slope, over two flybacks.
+    n_fly = min(np.count_nonzero(dw > 0), np.count_nonzero(dw < 0)) / 2
+    # Each end of the flyback falls inside a sample, so the count is exact to two samples.
+    assert abs(n_fly - period / DT) <= 2
 
 
 def axis_wave(cmd: AxisCommand, n: int, axis: Axis = Axis.X, chunks: int = 1) -> np.ndarray:
@@ -142,7 +161,7 @@ def test_recentring_scan_flies_back_at_the_rail_and_goes_on():
 
 
 def test_output_is_quantised_to_the_dac_step():
-    amp = Amplifier()  # 16 bits over +-150 V
+    amp = Amplifier(min_flyback=0.0)  # 16 bits over +-150 V
     drive, ideal = Drive(ROBOT, amp), Drive(ROBOT, AMP)
     cmd = {Axis.X: AxisCommand.stepping(700, 120, 1), Axis.THETA: AxisCommand.scanning(3e3)}
     q, v = drive.generate(cmd, 3000, DT), ideal.generate(cmd, 3000, DT)
