@@ -5,8 +5,9 @@ Each favoured body axis (x, y, theta) has its own waveform generator. In
 a fast flyback whose duration is the swing 2A divided by the amplifier's slew rate, stretched to
 one period of the tube's first bending mode when that is longer (a shaped flyback,
 :func:`flyback_time`), and never a fixed fraction of the period. In **scanning** (fine) mode
-the axis level moves at a commanded rate within the stroke and never flies back. The phase is continuous when frequency or amplitude change between chunks, and
-the level is continuous when the mode changes.
+the axis level moves at a commanded rate within the stroke and never flies back. The phase is
+continuous when frequency or amplitude change between chunks, and the level is continuous when
+the mode changes.
 
 An axis waveform reaches the legs through a fixed weight per channel (:func:`axis_weights`). The
 three tubes are identical parts mounted symmetrically, so each has a radial and a tangential
