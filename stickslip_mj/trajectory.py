@@ -144,8 +144,8 @@ class Trajectory:
 
 
 def atomic_savez(path: pathlib.Path, arrays: dict[str, np.ndarray]) -> pathlib.Path:
-    """np.savez to a temporary file in the target folder, then rename onto ``path``."""
+    """np.savez_compressed to a temporary file in the target folder, then rename onto ``path``."""
     path = pathlib.Path(path)
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
-        np.savez(f, **arrays)
+        np.savez_compressed(f, **arrays)
     return path
