@@ -44,12 +44,16 @@ def test_round_trip_along_each_half_direction(built, inv):
     reqs, checks = [], []
     for h, (axis, sign) in enumerate(HALF_DIRECTIONS):
         hm = inv.halves[h]
-        for k in (3, len(hm.speed) - 2):
-            s = 0.5 * (hm.speed[k] + hm.speed[k + 1])
+        j = AXIS_ORDER.index(axis)
+        mids = 0.5 * (hm.speed[:-1] + hm.speed[1:])
+        # The top of the band the map accepts: the slower of the axis's two half-directions.
+        top = int(np.flatnonzero(mids <= inv.u_limits[j])[-1])
+        for k in (3, top):
+            s = mids[k]
             u = np.zeros(3)
-            u[AXIS_ORDER.index(axis)] = sign * s
+            u[j] = sign * s
             reqs.append(u)
-            checks.append((AXIS_ORDER.index(axis), sign * s, hm.expected_error(s)))
+            checks.append((j, sign * s, hm.expected_error(s)))
     m = measure(built, [inv.commands(u) for u in reqs], timing=inv.calibration.timing,
                 nthread=2)
     for (j, want, tol), got in zip(checks, m.velocity, strict=True):
