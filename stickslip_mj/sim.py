@@ -54,8 +54,21 @@ class Chunk:
     sensordata: np.ndarray | None
 
 
+_SETTLED: dict[int, tuple[bytes, np.ndarray]] = {}
+
+
+def _fingerprint(m: mujoco.MjModel) -> bytes:
+    """What the rest state depends on, so a model changed in place is settled again."""
+    parts = (m.opt.timestep, m.geom_solref, m.geom_solimp, m.geom_friction, m.dof_damping,
+             m.jnt_stiffness, m.body_mass, m.body_ipos, m.body_inertia, m.body_pos,
+             m.actuator_gainprm, m.opt.gravity)
+    return b"".join(np.asarray(x, float).tobytes() for x in parts)
+
+
 def settled_state(built: BuiltModel) -> np.ndarray:
-    """Full physics state at rest on the plate with zero volts, (nstate,).
+    """Full physics state at rest on the plate with zero volts, (nstate,) (a copy).
+
+    Computed once per model and kept (keyed by the model and what the rest depends on).
 
     The robot is let down onto its feet in a copy of the model whose tube and contact dampers
     are raised to critical, so that it comes to its static equilibrium (the same springs and
@@ -63,6 +76,10 @@ def settled_state(built: BuiltModel) -> np.ndarray:
     light damping of the real materials (Q_m 75, restitution 0.97) the drop would ring for
     tens of milliseconds into the episode.
     """
+    key, fp = id(built.model), _fingerprint(built.model)
+    hit = _SETTLED.get(key)
+    if hit is not None and hit[0] == fp:
+        return hit[1].copy()
     m = copy.copy(built.model)
     legs = [m.jnt_dofadr[m.joint(n).id] for n in CHANNELS]
     critical = 2.0 * np.sqrt(m.jnt_stiffness[[m.joint(n).id for n in CHANNELS]]
@@ -80,7 +97,8 @@ def settled_state(built: BuiltModel) -> np.ndarray:
     state = states[0, -1].copy()
     state[0] = 0.0  # the episode clock starts when the drive does
     state[1 + m.nq:1 + m.nq + m.nv] = 0.0
-    return state
+    _SETTLED[key] = (fp, state)
+    return state.copy()
 
 
 def place(built: BuiltModel, state: np.ndarray, pose: Sequence[float]) -> np.ndarray:
