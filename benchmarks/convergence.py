@@ -6,9 +6,9 @@ at the default timestep. For each setting the step per cycle is measured for fou
 with the largest platform lift and the cost (us of wall time per simulated step, one thread).
 The reference is the finest setting (smallest timestep, no-slip on). The default
 (stickslip_mj.params.Numerics) must be the cheapest setting whose steps lie within 2% of the
-reference at the regular drive points; the x 1000 Hz point lies in the rocking regime, where
-the mean step over a window depends on the last bits of the state (shown by perturbing the
-timestep by one part in 1e12), so its spread is printed instead.
+reference at the regular drive points (x 350 Hz 90 V, theta 600 Hz); x at 600 Hz and 1000 Hz lie
+in the rocking regime, where the mean step over a window depends on the last bits of the state
+(shown by perturbing the timestep by one part in 1e12), so their spread is printed instead.
 
     python benchmarks/convergence.py [--quick]
 """
@@ -29,7 +29,7 @@ DRIVES = (DriveSetting.single(Axis.X, 600, 150), DriveSetting.single(Axis.X, 350
           DriveSetting.single(Axis.THETA, 600, 150), DriveSetting.single(Axis.X, 1000, 150))
 LABELS = ("x 600 Hz um", "x 350/90V um", "th 600 mrad", "x 1 kHz um")
 SCALE = (1e6, 1e6, 1e3, 1e6)
-REGULAR = slice(0, 3)  # the points held to the 2% rule
+REGULAR = [1, 2]  # the points held to the 2% rule (x 600 Hz and 1 kHz are in the rocking regime)
 WINDOW = 0.03
 
 
@@ -52,7 +52,7 @@ def main() -> None:
     print(f"defaults: {d}")
     dts = [0.5e-6, 1e-6, 2e-6, 5e-6, 10e-6] if not args.quick else [1e-6, 2e-6, 5e-6]
     settings = [dict(timestep=h, noslip_iterations=ns, impratio=imp)
-                for h in dts for ns, imp in ((d.noslip_iterations, d.impratio), (0, 100.0))]
+                for h in dts for ns, imp in ((3, 1.0), (0, 100.0))]
     base = dict(timestep=d.timestep, noslip_iterations=d.noslip_iterations, impratio=d.impratio)
     settings += [dict(base, integrator="Euler"), dict(base, integrator="RK4"),
                  dict(base, noslip_iterations=10)]

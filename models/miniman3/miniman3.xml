@@ -17,11 +17,11 @@
 <mujoco model="miniman3">
   <compiler angle="radian" autolimits="true" meshdir="assets"/>
 
-  <!-- timestep 2 us: the cheapest within 2% of the finest (README.md, "Numerical convergence").
-       Elliptic cones with 3 no-slip iterations: the friction forces are solved without
-       regularisation, so a stuck foot does not creep; impratio then has no effect (1). -->
-  <option timestep="2e-6" integrator="implicitfast" cone="elliptic" impratio="1"
-          tolerance="1e-10" iterations="50" noslip_iterations="3" gravity="0 0 -9.81"/>
+  <!-- timestep 2 us, elliptic cones, impratio 100, no no-slip pass: the cheapest setting
+       within 2% of the finest at the regular drive points, and a stuck foot creeps 0.5 nm/s
+       (README.md, "Numerical convergence"). -->
+  <option timestep="2e-6" integrator="implicitfast" cone="elliptic" impratio="100"
+          tolerance="1e-10" iterations="50" noslip_iterations="0" gravity="0 0 -9.81"/>
 
   <asset>
     <mesh name="platform" file="platform.stl"/>
