@@ -249,3 +249,16 @@ def standstill_drift(model: BuiltModel, volts: Sequence[float], *, duration: flo
     return Drift((nchunks - 1) * chunk * dt, float(np.hypot(*(last[:2] - first[:2]))),
                  float(abs(last[2] - first[2])))
 
+
+
+def superposition_error(model: BuiltModel, first: tuple[Axis, AxisCommand],
+                        second: tuple[Axis, AxisCommand], *, nthread: int = 1) -> float:
+    """Relative error of a mixed drive against the sum of its two single-axis motions.
+
+    The norm weighs theta by the leg radius (foot arc length), so that the axes compare.
+    """
+    settings = [DriveSetting((first,)), DriveSetting((second,)), DriveSetting((first, second))]
+    a, b, both = (r.velocity_body for r in measure(model, settings, nthread=nthread))
+    scale = np.array([1.0, 1.0, model.preset.robot.leg_radius])
+    expect = a + b
+    return float(np.linalg.norm((both - expect) * scale) / np.linalg.norm(expect * scale))

@@ -22,16 +22,17 @@ NOMINAL = get_preset("nominal")
 G = 9.81
 
 # MuJoCo against the reference, x at 150 V, nominal preset (benchmarks/reference_check.py, this
-# machine, numerics timestep 2 us, noslip 3, contact impedance 1e-3, tube Q 75, min_flyback
-# 205 us): per drive, the measured |deviation| plus the change of the MuJoCo step from the
-# timestep to half of it (its convergence), rounded up to the next 0.5 point:
-#   100 Hz: 0.53% + 0.26%  -> 1.0%
-#   200 Hz: 1.0% + 0.26% (the 100 Hz convergence, same regime) -> 1.5%
-#   600 Hz: 3.98% + 0.02%  -> 4.5% (the platform rocks: the reduction leaves that out)
-# Not 1000 Hz: there the mean step depends on the last bits of the state (rocking regime,
-# benchmarks/convergence.py), so no fixed tolerance is a derived one.
+# machine, numerics timestep 2 us, impratio 100, no no-slip pass, contact impedance 1e-3, tube
+# Q 75, min_flyback 205 us): per drive, the measured |deviation| plus the change of the MuJoCo
+# step from the timestep to half of it (its convergence), rounded up to the next 0.5 point:
+#    50 Hz: 0.53% + 0.64% (the 100 Hz convergence, same regime) -> 1.5%
+#   100 Hz: 0.15% + 0.64%  -> 1.0%
+#   200 Hz: 0.67% + 0.64% (the 100 Hz convergence, same regime) -> 1.5%
+# Not 350 Hz and up: the platform rocks there (MuJoCo 4-23% below the reference, which leaves
+# rocking out; with the pitch and roll inertia raised 1000x the gap at 350 and 600 Hz falls to
+# +1.3% and +0.8%), and at 600 Hz and 1 kHz the mean step depends on the last bits of the state.
 # Re-measure with the benchmark when the preset's numerics or physics change.
-MUJOCO_TOLERANCE = {100.0: 0.010, 200.0: 0.015, 600.0: 0.045}
+MUJOCO_TOLERANCE = {50.0: 0.015, 100.0: 0.010, 200.0: 0.015}
 
 
 def free_slider(mass: float, mu: float, force_per_volt: float = 0.0) -> ref.Lumped:
