@@ -35,6 +35,23 @@ bench: setup
 	$(BIN)/python benchmarks/stickslip_laws.py
 	$(BIN)/python benchmarks/convergence.py
 	$(BIN)/python benchmarks/overhead.py
+	$(BIN)/python benchmarks/sensitivity.py
+	$(BIN)/python benchmarks/reference_check.py
+	$(BIN)/python benchmarks/flyback.py
+
+# Regenerate the shipped inverse maps and error maps (after a change of the physics), ~15 min.
+DATA := stickslip_mj/data
+maps: setup
+	for p in nominal as-built; do $(BIN)/stickslip calibrate --preset $$p --out $(DATA)/map_$$p.npz --nthread 2; done
+	$(BIN)/stickslip errormap --preset as-built --plane xy --grid 21 --out build/em_ab_xy --nthread 2
+	$(BIN)/stickslip errormap --preset nominal --plane xy --grid 11 --out build/em_n_xy --nthread 2
+	$(BIN)/stickslip errormap --preset as-built --plane x-theta --grid 7 --out build/em_ab_xt --nthread 2
+	$(BIN)/stickslip errormap --preset as-built --plane y-theta --grid 7 --out build/em_ab_yt --nthread 2
+	cp build/em_ab_xy/errormap.npz $(DATA)/errormap_as-built_xy.npz
+	cp build/em_n_xy/errormap.npz $(DATA)/errormap_nominal_xy.npz
+	cp build/em_ab_xt/errormap.npz $(DATA)/errormap_as-built_x-theta.npz
+	cp build/em_ab_yt/errormap.npz $(DATA)/errormap_as-built_y-theta.npz
+	$(BIN)/python benchmarks/figures.py
 
 clean:
 	rm -rf $(VENV) stickslip-out .pytest_cache .ruff_cache

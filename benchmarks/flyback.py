@@ -5,7 +5,7 @@ The nominal robot steps along x at 600 Hz, 150 V. With the amplifier's slew alon
 mode, lightly damped (Q_m 75) and braked only by the sliding friction of the foot. With the
 shaped flyback (stretched to one tip period, 205 us, `Amplifier.min_flyback`) the ramp's
 residual vibration of an undamped mode vanishes. Prints the ringing amplitude after the flyback
-and the step per cycle of both; writes docs/flyback_ringing.png.
+and the step per cycle of both over the drive band; writes docs/flyback_ringing.png.
 
     python benchmarks/flyback.py [--out docs/flyback_ringing.png]
 """
@@ -22,12 +22,14 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from stickslip_mj.drive import Axis, AxisCommand  # noqa: E402
+from stickslip_mj.laws import DriveSetting, measure  # noqa: E402
 from stickslip_mj.model import build_model  # noqa: E402
 from stickslip_mj.params import get_preset  # noqa: E402
 from stickslip_mj.plots import save_figure  # noqa: E402
 from stickslip_mj.sim import run_open_loop  # noqa: E402
 
 F = 600.0
+STEPS = (200.0, 400.0, 600.0, 800.0, 1000.0, 1200.0)
 T0 = 0.06  # s: after the soft start and settling
 
 
@@ -70,6 +72,16 @@ def main() -> None:
               f"{step * 1e6:13.3f}")
         axes[0].plot(t * 1e3, tip * 1e6, lw=0.9, label=label)
         axes[1].plot(t * 1e3, body * 1e6, lw=0.9, label=label)
+    print(f"\n{'flyback':>34s} | " + " | ".join(f"{f:6.0f} Hz" for f in STEPS) +
+          "   (step per cycle, um, x, 150 V; largest lift, um)")
+    for label, mf in (("slew-limited (3 V/us)", 0.0), ("shaped (one tip period)", None)):
+        p = get_preset("nominal")
+        if mf is not None:
+            p = p.replace(amplifier=dataclasses.replace(p.amplifier, min_flyback=mf))
+        res = measure(build_model(p), [DriveSetting.single(Axis.X, f, 150.0) for f in STEPS],
+                      nthread=2)
+        print(f"{label:>34s} | " + " | ".join(f"{r.step_per_cycle * 1e6:9.3f}" for r in res)
+              + f"   lift {max(r.max_lift for r in res) * 1e6:.3f}")
     axes[0].set_ylabel("tip deflection along x [um]")
     axes[1].set_ylabel("body x [um]")
     axes[1].set_xlabel("time [ms]")
