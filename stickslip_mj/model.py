@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 
 from stickslip_mj.errors import UserError
-from stickslip_mj.params import Preset, get_preset
+from stickslip_mj.params import Preset, get_preset, validate_preset
 
 MODEL_DIR = pathlib.Path(__file__).resolve().parent.parent / "models" / "miniman3"
 SCENE_XML = MODEL_DIR / "scene.xml"
@@ -182,6 +182,7 @@ def build_model(preset: Preset | str = "as-built", *, scene: pathlib.Path = SCEN
     """
     if isinstance(preset, str):
         preset = get_preset(preset)
+    validate_preset(preset)
     spec = load_spec(scene)
     try:
         apply_preset(spec, preset)

@@ -404,3 +404,128 @@ def get_preset(name: str) -> Preset:
     if name not in presets:
         raise UserError(f"unknown preset {name!r}; accepted: {', '.join(PRESET_NAMES)}")
     return presets[name]
+
+
+INTEGRATORS = ("implicitfast", "Euler", "implicit", "RK4")
+
+
+def validate_preset(preset: Preset) -> None:
+    """Refuse a preset whose physical or numerical values are not numbers or out of range.
+
+    Raises:
+        UserError: one line naming the first bad field, its value and what is accepted.
+    """
+    r, t, c, a, n = (preset.robot, preset.robot.tube, preset.robot.contact, preset.amplifier,
+                     preset.numerics)
+    positive = "a finite number > 0"
+    checks = [
+        ("robot.tube.length", t.length, _pos, positive),
+        ("robot.tube.outer_diameter", t.outer_diameter, _pos, positive),
+        ("robot.tube.wall", t.wall, lambda v: _pos(v) and 2 * v < t.outer_diameter,
+         "a finite number > 0 and below half the outer diameter"),
+        ("robot.tube.youngs_modulus", t.youngs_modulus, _pos, positive),
+        ("robot.tube.density", t.density, _pos, positive),
+        ("robot.tube.d31", t.d31, _pos, positive),
+        ("robot.tube.quality_factor", t.quality_factor, _pos, positive),
+        ("robot.tube.rated_voltage", t.rated_voltage, _pos, positive),
+        ("robot.total_mass", r.total_mass, lambda v: _pos(v) and v > 3 * r.tip_mass,
+         "a finite number > 0 and above the three tip masses"),
+        ("robot.foot_radius", r.foot_radius, _pos, positive),
+        ("robot.friction", r.friction, lambda v: _pos(v) and v <= 2.0, "a number in (0, 2]"),
+        ("robot.contact.foot.youngs_modulus", c.foot.youngs_modulus, _pos, positive),
+        ("robot.contact.plate.youngs_modulus", c.plate.youngs_modulus, _pos, positive),
+        ("robot.contact.foot.poisson", c.foot.poisson, _poisson, "a number in [0, 0.5)"),
+        ("robot.contact.plate.poisson", c.plate.poisson, _poisson, "a number in [0, 0.5)"),
+        ("robot.contact.restitution", c.restitution, lambda v: _finite(v) and 0 < v <= 1,
+         "a number in (0, 1]"),
+        ("amplifier.slew_rate", a.slew_rate, _pos, positive),
+        ("amplifier.bandwidth_tau", a.bandwidth_tau, _pos, positive),
+        ("amplifier.min_flyback", a.min_flyback, lambda v: _finite(v) and v >= 0,
+         "a finite number >= 0"),
+        ("numerics.timestep", n.timestep, lambda v: _pos(v) and v <= 1e-4,
+         "a number in (0, 1e-4] s"),
+        ("numerics.contact_impedance", n.contact_impedance,
+         lambda v: _finite(v) and 0 < v < 1, "a number in (0, 1)"),
+        ("numerics.impratio", n.impratio, _pos, positive),
+        ("numerics.noslip_iterations", n.noslip_iterations,
+         lambda v: isinstance(v, int) and v >= 0, "an integer >= 0"),
+        ("numerics.integrator", n.integrator, lambda v: v in INTEGRATORS,
+         ", ".join(INTEGRATORS)),
+    ]
+    for name, value, ok, accepted in checks:
+        if not ok(value):
+            raise UserError(f"preset {preset.name!r}: {name} = {value!r} is not accepted; "
+                            f"give {accepted}")
+
+
+def _finite(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _pos(v) -> bool:
+    return _finite(v) and v > 0
+
+
+def _poisson(v) -> bool:
+    return _finite(v) and 0 <= v < 0.5
+
+
+def override(preset: Preset, assignment: str) -> Preset:
+    """A copy of ``preset`` with one field set from ``"dotted.path=value"``.
+
+    The path names dataclass fields from the preset down, e.g. ``robot.contact.restitution=0.9``
+    or ``robot.tube.quality_factor=30``; the value is parsed as the field's current type. The
+    result is validated (:func:`validate_preset`).
+
+    Raises:
+        UserError: a malformed assignment, an unknown field, or a value that is refused.
+    """
+    path, sep, text = assignment.partition("=")
+    names = path.strip().split(".")
+    if not sep or not path.strip() or not text.strip():
+        raise UserError(f"--set {assignment!r}: give FIELD=VALUE, e.g. "
+                        f"robot.contact.restitution=0.9")
+    chain = [preset]
+    for name in names[:-1]:
+        node = chain[-1]
+        if not dataclasses.is_dataclass(node) or name not in _field_names(node):
+            raise UserError(f"--set {assignment!r}: no field {name!r} in "
+                            f"{type(node).__name__}; accepted: {_listing(node)}")
+        chain.append(getattr(node, name))
+    leaf, node = names[-1], chain[-1]
+    if not dataclasses.is_dataclass(node) or leaf not in _field_names(node) or \
+            dataclasses.is_dataclass(getattr(node, leaf)) or leaf == "name":
+        raise UserError(f"--set {assignment!r}: no settable field {leaf!r} in "
+                        f"{type(node).__name__}; accepted: {_listing(node)}")
+    current = getattr(node, leaf)
+    value = _parse(text.strip(), current, assignment)
+    new = dataclasses.replace(node, **{leaf: value})
+    for parent, name in zip(reversed(chain[:-1]), reversed(names[:-1]), strict=True):
+        new = dataclasses.replace(parent, **{name: new})
+    validate_preset(new)
+    return new
+
+
+def _field_names(node) -> list[str]:
+    return [f.name for f in dataclasses.fields(node)]
+
+
+def _listing(node) -> str:
+    if not dataclasses.is_dataclass(node):
+        return "(none: not a group of fields)"
+    return ", ".join(n for n in _field_names(node) if n != "name")
+
+
+def _parse(text: str, current, assignment: str):
+    try:
+        if isinstance(current, bool):
+            raise ValueError
+        if isinstance(current, int):
+            return int(text)
+        if isinstance(current, float):
+            return float(text)
+        if isinstance(current, str):
+            return text
+    except ValueError:
+        pass
+    raise UserError(f"--set {assignment!r}: {text!r} is not a {type(current).__name__}")

@@ -26,7 +26,7 @@ from stickslip_mj.model import (
     finish_model,
     load_spec,
 )
-from stickslip_mj.params import Preset, get_preset
+from stickslip_mj.params import Preset, get_preset, validate_preset
 
 WALL_SEGMENTS = 24  # a 60 mm ring in 24 chords deviates by at most 0.5 mm
 OBSTACLE_HEIGHT = 0.010  # m, tall enough to meet the platform (centre 15.5 mm up)
@@ -152,6 +152,7 @@ def build_navigation_model(preset: Preset | str, world, *, obstacle_kind: str = 
         raise UserError(f"unknown obstacle kind {obstacle_kind!r}; accepted: disc, robot")
     if isinstance(preset, str):
         preset = get_preset(preset)
+    validate_preset(preset)
     spec = load_spec(scene)
     apply_preset(spec, preset)
     add_world(spec, preset, world, obstacle_kind=obstacle_kind)

@@ -38,6 +38,13 @@ def test_json_summary_and_trajectory(tmp_path, capsys):
     (["--amplitude", "200"], "rated range 0..150 V"),
     (["--duration", "0"], "duration 0.0"),
     (["--duration", "-1"], "duration -1.0"),
+    (["--set", "robot.contact.restitution=nan"], "robot.contact.restitution = nan"),
+    (["--set", "robot.contact.foot.poisson=0.5"], "robot.contact.foot.poisson = 0.5"),
+    (["--set", "robot.contact.plate.youngs_modulus=-70e9"], "youngs_modulus = -70000000000.0"),
+    (["--set", "robot.tube.quality_factor=inf"], "quality_factor = inf"),
+    (["--set", "robot.tube.bogus=1"], "no settable field 'bogus'"),
+    (["--set", "robot.friction"], "give FIELD=VALUE"),
+    (["--set", "numerics.integrator=Leapfrog"], "implicitfast, Euler"),
 ])
 def test_bad_input_is_one_line_and_nonzero(args, needle, tmp_path):
     base = {"--axis": "x", "--frequency": "500", "--amplitude": "100", "--duration": "0.01",
@@ -54,3 +61,16 @@ def test_bad_input_is_one_line_and_nonzero(args, needle, tmp_path):
     assert needle in lines[0]
     assert "Traceback" not in r.stderr
     assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_set_changes_the_physics_it_names(capsys):
+    from stickslip_mj.params import get_preset, override
+
+    p = override(get_preset("nominal"), "robot.contact.restitution=0.5")
+    assert p.robot.contact.restitution == 0.5
+    assert p.robot.contact.foot == get_preset("nominal").robot.contact.foot
+    assert p.robot.normal_damping > get_preset("nominal").robot.normal_damping
+    rc = main(["drive", "--axis", "x", "--frequency", "300", "--amplitude", "150", "--preset",
+               "nominal", "--set", "robot.tube.quality_factor=30", "--json", *SHORT])
+    assert rc == 0
+    assert json.loads(capsys.readouterr().out)["overrides"] == ["robot.tube.quality_factor=30"]

@@ -10,7 +10,7 @@ from stickslip_mj.drive import AXIS_ORDER, Axis, AxisCommand, validate_stepping
 from stickslip_mj.errors import UserError
 from stickslip_mj.laws import SETTLE, SOFT_START
 from stickslip_mj.model import build_model
-from stickslip_mj.params import DEFAULT_PRESET, PRESET_NAMES
+from stickslip_mj.params import DEFAULT_PRESET, PRESET_NAMES, get_preset, override
 from stickslip_mj.progress import Progress
 from stickslip_mj.sim import run_open_loop
 
@@ -35,6 +35,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"time after the soft start for the body to reach its steady speed, "
                         f"not measured (default {SETTLE} s)")
     p.add_argument("--preset", default=DEFAULT_PRESET, choices=PRESET_NAMES)
+    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="change one physical or numerical value of the preset, e.g. "
+                        "robot.contact.restitution=0.9 or robot.tube.quality_factor=30 "
+                        "(repeatable; the names are those of stickslip_mj.params)")
     p.add_argument("--contacts", action="store_true", help="record foot contact forces")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", metavar="FILE.npz", help="save the trajectory")
@@ -43,7 +47,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the drive and print its summary."""
-    built = build_model(args.preset)
+    preset = get_preset(args.preset)
+    for assignment in args.set:
+        preset = override(preset, assignment)
+    built = build_model(preset)
     robot = built.preset.robot
     validate_stepping(args.frequency, args.amplitude, rated_voltage=robot.tube.rated_voltage,
                       amplifier=built.preset.amplifier)
@@ -77,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
         traj.save(args.out)
     summary = dict(
         axis=axis.value, direction=args.direction, frequency_hz=f, amplitude_v=args.amplitude,
-        preset=args.preset, duration_s=args.duration, soft_start_s=args.soft_start,
+        preset=args.preset, overrides=list(args.set), duration_s=args.duration,
+        soft_start_s=args.soft_start,
         settle_s=args.settle,
         velocity_world=[float(v) for v in vw], velocity_body=[float(v) for v in vb],
         step_per_cycle_m=float(step_m),
