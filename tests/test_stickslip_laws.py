@@ -92,11 +92,12 @@ def test_top_speed_is_bounded_by_the_stroke(nominal):
     assert 0.5 * ideal < r.velocity_body[0] < ideal
 
 
-def test_mixed_channels_err_much_more_than_favoured_ones(as_built):
-    s = {"x": {Axis.X: AxisCommand.stepping(1200, 150, 1)},
-         "y": {Axis.Y: AxisCommand.stepping(840, 150, 1)},
-         "xy": {Axis.X: AxisCommand.stepping(1200, 150, 1),
-                Axis.Y: AxisCommand.stepping(840, 150, 1)}}
+def test_mixed_channels_err_more_than_favoured_ones(as_built):
+    # Below the rocking regime (x 400 Hz, y 280 Hz, the 1200/840 ratio of the benchmark).
+    s = {"x": {Axis.X: AxisCommand.stepping(400, 150, 1)},
+         "y": {Axis.Y: AxisCommand.stepping(280, 150, 1)},
+         "xy": {Axis.X: AxisCommand.stepping(400, 150, 1),
+                Axis.Y: AxisCommand.stepping(280, 150, 1)}}
     res = dict(zip(s, measure(as_built, [DriveSetting(tuple(c.items())) for c in s.values()],
                               nthread=2), strict=True))
     lever = np.array([1.0, 1.0, 0.01])  # theta as foot arc at the leg radius
@@ -104,12 +105,14 @@ def test_mixed_channels_err_much_more_than_favoured_ones(as_built):
     cross_x = np.linalg.norm(vx[1:]) / abs(vx[0])
     cross_y = np.linalg.norm(vy[[0, 2]]) / abs(vy[1])
     mixed = np.linalg.norm(vxy - (vx + vy)) / np.linalg.norm(vx + vy)
-    # Favoured axes: a few % of cross-axis motion from the as-built imperfections (5.2% and
-    # 3.2% measured), well inside the paper's Fig. 4 bound of 0.3 |u_x|. Mixed: the flybacks of
-    # one axis break the stick phase of the other and the sum clips at the rated voltage, so
-    # superposition fails by far more (16.6% measured; 12% on the nominal robot).
+    # Favoured axes: a few % of cross-axis motion from the as-built imperfections and the
+    # uneven foot loads, inside the paper's Fig. 4 bound of 0.3 |u_x|. Mixed: one axis's
+    # flybacks break the other's stick phase, so superposition fails by more than either
+    # axis's cross motion (measured: 4.2% and 3.8% against 7.0%; model 0.1.0 had 3x at
+    # 1200 + 840 Hz, where the channels also clip; there the rocking now makes the favoured
+    # x err 25%, as much as the mixed drive).
     assert max(cross_x, cross_y) < 0.3
-    assert mixed > 3 * max(cross_x, cross_y)
+    assert mixed > max(cross_x, cross_y)
 
 
 def test_standstill_drift_is_below_one_percent_of_a_step(nominal):
