@@ -137,7 +137,7 @@ def describe(p: Preset) -> str:
                     for f in dataclasses.fields(p.amplifier))
     num = ", ".join(f"{f.name}={getattr(p.numerics, f.name)}"
                     for f in dataclasses.fields(p.numerics))
-    return (f"tube damping {reference.tube_damping(p.robot):.6g} N*s/m per slide joint"
+    return (f"tube damping {p.robot.tube_damping:.6g} N*s/m per slide joint"
             f"{f' (Q = {q:g})' if q is not None else ''}, stiffness {tube.stiffness:.6g} N/m, "
             f"gain {tube.actuator_gain:.6g} N/V, mu {p.robot.friction:g}\n  amplifier: {amp}\n"
             f"  numerics: {num}")
@@ -217,7 +217,7 @@ def main() -> None:
     for (_label, (p, rows)), color in zip(sweeps.items(), ("C0", "C1"), strict=True):
         ok = [r for r in rows if r.ref is not None]
         f = np.array([r.frequency for r in ok])
-        c = reference.tube_damping(p.robot)
+        c = p.robot.tube_damping
         ax.plot(f, [r.mj_step * 1e6 for r in ok], "o-", color=color,
                 label=f"MuJoCo, c = {c:.3g} N s/m")
         ax.plot(f, [r.ref.step_per_cycle * 1e6 for r in ok], "s--", color=color, mfc="none",

@@ -68,7 +68,7 @@ from scipy.optimize import brentq
 
 from stickslip_mj.drive import Axis, flyback_time, validate_stepping
 from stickslip_mj.errors import SimulationError, UserError
-from stickslip_mj.params import Amplifier, Imperfections, Preset, Robot, get_preset
+from stickslip_mj.params import Amplifier, Imperfections, Preset, get_preset
 
 GRAVITY = 9.81  # m/s^2, as the scene and stickslip_mj.laws use
 RTOL = 1e-10  # solve_ivp relative tolerance
@@ -117,46 +117,26 @@ class Lumped:
         _check_reducible(preset)
         r, tube = preset.robot, preset.robot.tube
         return Lumped(platform_mass=r.platform_mass, leg_mass=3 * r.tip_mass,
-                      stiffness=3 * tube.stiffness, damping=3 * tube_damping(r),
+                      stiffness=3 * tube.stiffness, damping=3 * r.tube_damping,
                       force_per_volt=3 * tube.actuator_gain, tau=preset.amplifier.bandwidth_tau,
                       friction_bound=r.friction * r.total_mass * GRAVITY)
-
-
-def tube_damping(robot: Robot) -> float:
-    """Viscous damping of each slide joint, N*s/m, as the model builder applies it.
-
-    ``Robot.tube_damping`` where the robot derives it (from the tube's quality factor), else the
-    tube's ``damping`` field.
-    """
-    c = getattr(robot, "tube_damping", None)
-    return float(robot.tube.damping if c is None else c)
 
 
 def with_tube_damping(preset: Preset, damping: float) -> Preset:
     """A copy of ``preset`` whose slide joints have viscous damping ``damping``, N*s/m.
 
-    Replaces ``tube.damping`` where the tube has that field, else the ``quality_factor`` that
-    gives this damping (``sqrt(k m_tip) / Q``, checked against ``Robot.tube_damping``).
+    The damping is derived from the tube's quality factor (``Robot.tube_damping``), so this sets
+    Q_m = sqrt(k m_tip) / damping.
 
     Raises:
-        UserError: a damping that is not finite and > 0, or a tube with neither field.
+        UserError: a damping that is not finite and > 0.
     """
     if not (math.isfinite(damping) and damping > 0):
         raise UserError(f"damping {damping!r} N*s/m is not accepted; give a finite value > 0")
     r = preset.robot
-    names = {f.name for f in dataclasses.fields(r.tube)}
-    if "damping" in names:
-        tube = dataclasses.replace(r.tube, damping=float(damping))
-    elif "quality_factor" in names:
-        q = math.sqrt(r.tube.stiffness * r.tip_mass) / damping
-        tube = dataclasses.replace(r.tube, quality_factor=q)
-    else:
-        raise UserError("the tube has neither a damping nor a quality_factor field")
-    out = dataclasses.replace(preset, robot=dataclasses.replace(r, tube=tube))
-    if not math.isclose(tube_damping(out.robot), damping, rel_tol=1e-9):
-        raise UserError(f"could not set the tube damping to {damping:g} N*s/m "
-                        f"(got {tube_damping(out.robot):g})")
-    return out
+    q = math.sqrt(r.tube.stiffness * r.tip_mass) / damping
+    tube = dataclasses.replace(r.tube, quality_factor=q)
+    return dataclasses.replace(preset, robot=dataclasses.replace(r, tube=tube))
 
 
 def _check_reducible(preset: Preset) -> None:

@@ -199,7 +199,7 @@ def test_refuses_what_it_cannot_reduce():
 
 def test_with_tube_damping_sets_what_the_model_uses():
     p = ref.with_tube_damping(NOMINAL, 0.5)
-    assert ref.tube_damping(p.robot) == pytest.approx(0.5, rel=1e-12)
+    assert p.robot.tube_damping == pytest.approx(0.5, rel=1e-12)
     assert ref.Lumped.of(p).damping == pytest.approx(1.5, rel=1e-12)
 
 
