@@ -59,9 +59,10 @@ _SETTLED: dict[int, tuple[bytes, np.ndarray]] = {}
 
 def _fingerprint(m: mujoco.MjModel) -> bytes:
     """What the rest state depends on, so a model changed in place is settled again."""
-    parts = (m.opt.timestep, m.geom_solref, m.geom_solimp, m.geom_friction, m.dof_damping,
-             m.jnt_stiffness, m.body_mass, m.body_ipos, m.body_inertia, m.body_pos,
-             m.actuator_gainprm, m.opt.gravity)
+    parts = (m.opt.timestep, m.opt.impratio, m.opt.noslip_iterations, m.opt.integrator,
+             m.opt.cone, m.geom_solref, m.geom_solimp, m.geom_friction, m.geom_condim,
+             m.dof_damping, m.jnt_stiffness, m.body_mass, m.body_ipos, m.body_inertia,
+             m.body_pos, m.actuator_gainprm, m.opt.gravity)
     return b"".join(np.asarray(x, float).tobytes() for x in parts)
 
 
