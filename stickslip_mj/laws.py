@@ -250,7 +250,6 @@ def standstill_drift(model: BuiltModel, volts: Sequence[float], *, duration: flo
                  float(abs(last[2] - first[2])))
 
 
-
 def superposition_error(model: BuiltModel, first: tuple[Axis, AxisCommand],
                         second: tuple[Axis, AxisCommand], *, nthread: int = 1) -> float:
     """Relative error of a mixed drive against the sum of its two single-axis motions.

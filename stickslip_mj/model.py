@@ -87,7 +87,8 @@ def apply_preset(spec: mujoco.MjSpec, preset: Preset) -> None:
     opt.tolerance = num.tolerance
     opt.iterations = num.iterations
     opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    opt.integrator = _INTEGRATORS[num.integrator]
+    # Numerics.integrator is one of params.INTEGRATORS, MuJoCo's names (validated).
+    opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{num.integrator.upper()}")
     d = num.contact_impedance
     solimp = [d, d, 0.001, 0.5, 2.0]
 
@@ -152,11 +153,6 @@ def finish_model(model: mujoco.MjModel, preset: Preset) -> None:
     for name in (*FOOT_GEOMS, "plate"):
         model.geom_solref[model.geom(name).id] = solref
 
-
-_INTEGRATORS = {"implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
-                "Euler": mujoco.mjtIntegrator.mjINT_EULER,
-                "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
-                "RK4": mujoco.mjtIntegrator.mjINT_RK4}
 
 
 def _element(find, kind: str, name: str):
