@@ -20,12 +20,12 @@ import numpy as np
 from mujoco import rollout
 
 from controllers import load_scenario
-from stickslip_mj.calibration import InverseMap
-from stickslip_mj.episodes import make_controllers, setup_for
-from stickslip_mj.loop import LoopSettings, run_closed_loop
-from stickslip_mj.model import build_model
-from stickslip_mj.sim import place, settled_state
-from stickslip_mj.world_scene import build_navigation_model
+from stickslip_mj.closed_loop.episodes import make_controllers, setup_for
+from stickslip_mj.closed_loop.loop import LoopSettings, run_closed_loop
+from stickslip_mj.maps.calibration import InverseMap
+from stickslip_mj.physics.model import build_model
+from stickslip_mj.physics.sim import place, settled_state
+from stickslip_mj.physics.world_scene import build_navigation_model
 
 SCENARIO = pathlib.Path(__file__).resolve().parents[1] / "scenarios" / "physics_short.toml"
 

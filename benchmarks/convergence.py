@@ -5,7 +5,7 @@ at the default timestep. For each setting the step per cycle is measured for fou
 600 Hz and 1000 Hz, 150 V; x at 350 Hz, 90 V; theta at 600 Hz, 150 V; nominal robot) together
 with the largest platform lift and the cost (us of wall time per simulated step, one thread).
 The reference is the finest setting (smallest timestep, no-slip on). The default
-(stickslip_mj.params.Numerics) must be the cheapest setting whose steps lie within 2% of the
+(stickslip_mj.physics.params.Numerics) must be the cheapest setting whose steps lie within 2% of the
 reference at the regular drive points (x 350 Hz 90 V, theta 600 Hz); x at 600 Hz and 1000 Hz lie
 in the rocking regime, where the mean step over a window depends on the last bits of the state
 (shown by perturbing the timestep by one part in 1e12), so their spread is printed instead.
@@ -20,10 +20,10 @@ import time
 
 import numpy as np
 
-from stickslip_mj.drive import Axis
-from stickslip_mj.laws import DriveSetting, measure
-from stickslip_mj.model import build_model
-from stickslip_mj.params import Numerics, get_preset
+from stickslip_mj.maps.stickslip_laws import DriveSetting, measure
+from stickslip_mj.physics.drive import Axis
+from stickslip_mj.physics.model import build_model
+from stickslip_mj.physics.params import Numerics, get_preset
 
 DRIVES = (DriveSetting.single(Axis.X, 600, 150), DriveSetting.single(Axis.X, 350, 90),
           DriveSetting.single(Axis.THETA, 600, 150), DriveSetting.single(Axis.X, 1000, 150))

@@ -22,11 +22,11 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from stickslip_mj.calibration import InverseMap
-from stickslip_mj.drive import Drive
-from stickslip_mj.errormap import measure_errors, plane_requests
-from stickslip_mj.model import build_model
-from stickslip_mj.sim import _scaled, settled_state
+from stickslip_mj.maps.calibration import InverseMap
+from stickslip_mj.maps.errormap import measure_errors, plane_requests
+from stickslip_mj.physics.drive import Drive
+from stickslip_mj.physics.model import build_model
+from stickslip_mj.physics.sim import _scaled, settled_state
 
 # Requests as fractions of the calibrated limits: favoured, mixed in xy, and with rotation.
 EPISODES = ((0.55, 0, 0), (0, -0.65, 0), (0, 0, 0.45), (0.35, 0.55, 0), (-0.7, 0.3, 0),
@@ -108,9 +108,9 @@ def main() -> None:
 
 def surrogate_table(built, inv, paths, episodes, duration=0.1):
     """Displacement over ``duration`` after the settle: physics, surrogate, and no-error model."""
-    from stickslip_mj.calibration import Timing, measure
-    from stickslip_mj.errormap import ErrorMapResult
-    from stickslip_mj.surrogate import SurrogateError
+    from stickslip_mj.maps.calibration import Timing, measure
+    from stickslip_mj.maps.errormap import ErrorMapResult
+    from stickslip_mj.maps.surrogate import SurrogateError
 
     sur = SurrogateError([ErrorMapResult.load(p) for p in paths])
     lim = inv.u_limits

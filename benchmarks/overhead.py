@@ -17,9 +17,9 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from stickslip_mj.drive import Axis, AxisCommand, Drive
-from stickslip_mj.model import build_model
-from stickslip_mj.sim import run_open_loop, settled_state
+from stickslip_mj.physics.drive import Axis, AxisCommand, Drive
+from stickslip_mj.physics.model import build_model
+from stickslip_mj.physics.sim import run_open_loop, settled_state
 
 SIM_TIME = 0.2  # s per simulation
 REPEATS = 3

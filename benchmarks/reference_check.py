@@ -4,7 +4,8 @@
    and at a second damping (``--damping``);
 2. step per cycle against amplitude at a fixed frequency (``--amp-frequency``), both dampings;
 3. the zero-step amplitude: MuJoCo's (largest amplitude with a step below 2% of the full one),
-   the reference's exact one (feet held for good, stickslip_mj.reference.zero_step_amplitude)
+   the reference's exact one (feet held for good,
+   stickslip_mj.physics.reference.zero_step_amplitude)
    and the quasi-static closed form mu M g / (6 k g_v) (== laws.flyback_threshold);
 4. the MuJoCo step's timestep convergence at the three drives of tests/test_reference.py (the
    margin of that test's tolerance): the same drives at half the timestep.
@@ -24,10 +25,8 @@ import time
 import numpy as np
 from matplotlib.figure import Figure
 
-from stickslip_mj import reference
-from stickslip_mj.drive import Axis, axis_weights, validate_stepping
 from stickslip_mj.errors import SimulationError, UserError
-from stickslip_mj.laws import (
+from stickslip_mj.maps.stickslip_laws import (
     SETTLE,
     SOFT_START,
     WINDOW,
@@ -36,10 +35,12 @@ from stickslip_mj.laws import (
     flyback_threshold,
     step_result,
 )
-from stickslip_mj.model import build_model
-from stickslip_mj.params import Preset, get_preset
-from stickslip_mj.plots import save_figure
-from stickslip_mj.sim import run_open_loop
+from stickslip_mj.physics import reference
+from stickslip_mj.physics.drive import Axis, axis_weights, validate_stepping
+from stickslip_mj.physics.model import build_model
+from stickslip_mj.physics.params import Preset, get_preset
+from stickslip_mj.physics.sim import run_open_loop
+from stickslip_mj.viz.plots import save_figure
 
 FREQUENCIES = (50, 100, 200, 350, 600, 1000, 1400, 2000)
 QUICK_FREQUENCIES = (100, 600, 1000, 2000)

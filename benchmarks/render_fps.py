@@ -6,10 +6,10 @@ import time
 
 import mujoco
 
-from stickslip_mj.drive import Axis, AxisCommand
-from stickslip_mj.model import build_model
-from stickslip_mj.render import Renderer, set_state
-from stickslip_mj.sim import run_open_loop
+from stickslip_mj.physics.drive import Axis, AxisCommand
+from stickslip_mj.physics.model import build_model
+from stickslip_mj.physics.sim import run_open_loop
+from stickslip_mj.viz.render import Renderer, set_state
 
 WIDTH, HEIGHT, FRAMES = 640, 480, 200
 

@@ -23,8 +23,7 @@ import time
 
 import numpy as np
 
-from stickslip_mj.drive import Axis, AxisCommand
-from stickslip_mj.laws import (
+from stickslip_mj.maps.stickslip_laws import (
     DriveSetting,
     amplitude_sweep,
     back_slip,
@@ -32,9 +31,10 @@ from stickslip_mj.laws import (
     measure,
     superposition_error,
 )
-from stickslip_mj.model import FOOT_GEOMS, build_model
-from stickslip_mj.params import get_preset
-from stickslip_mj.sim import run_open_loop
+from stickslip_mj.physics.drive import Axis, AxisCommand
+from stickslip_mj.physics.model import FOOT_GEOMS, build_model
+from stickslip_mj.physics.params import get_preset
+from stickslip_mj.physics.sim import run_open_loop
 
 TOP = (800, 1000, 1200, 1400, 1600, 2000)
 AMPS = (5, 10, 15, 20, 30, 50, 150)

@@ -17,8 +17,7 @@ import time
 
 import numpy as np
 
-from stickslip_mj.drive import Axis, AxisCommand
-from stickslip_mj.laws import (
+from stickslip_mj.maps.stickslip_laws import (
     DriveSetting,
     LinearFit,
     amplitude_sweep,
@@ -28,8 +27,9 @@ from stickslip_mj.laws import (
     measure,
     standstill_drift,
 )
-from stickslip_mj.model import build_model
-from stickslip_mj.sim import run_open_loop
+from stickslip_mj.physics.drive import Axis, AxisCommand
+from stickslip_mj.physics.model import build_model
+from stickslip_mj.physics.sim import run_open_loop
 
 BAND = (100, 200, 400, 600, 800, 1000, 1200, 1400)
 ROLLOFF = (1600, 2000, 2400)

@@ -107,7 +107,7 @@ class CameraSettings:
 
 @dataclass(frozen=True)
 class EstimatorSettings:
-    """``[estimator]``: the pose Kalman filter (see stickslip_mj/estimation.py).
+    """``[estimator]``: the pose Kalman filter (see stickslip_mj/closed_loop/estimation.py).
 
     Attributes:
         kind: "none" (use the raw measurements) or "kalman".

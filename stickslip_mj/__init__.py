@@ -1,19 +1,21 @@
 """stickslip_mj: piezoelectric stick-slip micro-robots in MuJoCo, steered by navigation functions.
 
-The physics core is in :mod:`stickslip_mj.model` (MJCF through MjSpec), :mod:`stickslip_mj.drive`
-(sawtooth waveforms), :mod:`stickslip_mj.sim` (C-speed rollouts) and :mod:`stickslip_mj.loop`
-(closed loop); the controllers are in the separate package ``controllers``.
+The package is grouped by stage: :mod:`stickslip_mj.physics` (parameters, MJCF through MjSpec,
+sawtooth waveforms, C-speed rollouts), :mod:`stickslip_mj.maps` (steady-motion measurements,
+inverse maps, error maps), :mod:`stickslip_mj.viz` (rendering and figures) and
+:mod:`stickslip_mj.closed_loop` (camera, estimator, closed loop). The controllers are in the
+separate package ``controllers``, which imports no MuJoCo.
 """
 
-from stickslip_mj.calibration import InverseMap
-from stickslip_mj.drive import Axis, AxisCommand, Drive, Mode
-from stickslip_mj.episodes import run_physics
+from stickslip_mj.closed_loop.episodes import run_physics
+from stickslip_mj.closed_loop.loop import LoopResult, LoopSettings, run_closed_loop
 from stickslip_mj.errors import SimulationError, UserError
-from stickslip_mj.loop import LoopResult, LoopSettings, run_closed_loop
-from stickslip_mj.model import BuiltModel, build_model
-from stickslip_mj.params import Preset, get_preset
-from stickslip_mj.sim import Runner, run_open_loop
-from stickslip_mj.trajectory import Trajectory
+from stickslip_mj.maps.calibration import InverseMap
+from stickslip_mj.physics.drive import Axis, AxisCommand, Drive, Mode
+from stickslip_mj.physics.model import BuiltModel, build_model
+from stickslip_mj.physics.params import Preset, get_preset
+from stickslip_mj.physics.sim import Runner, run_open_loop
+from stickslip_mj.physics.trajectory import Trajectory
 
 __all__ = [
     "Axis",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from stickslip_mj.model import build_model
+from stickslip_mj.physics.model import build_model
 
 
 @pytest.fixture(scope="session")

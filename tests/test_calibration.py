@@ -7,10 +7,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from stickslip_mj.calibration import HALF_DIRECTIONS, InverseMap, measure, shipped_path
-from stickslip_mj.drive import AXIS_ORDER, Mode
 from stickslip_mj.errors import UserError
-from stickslip_mj.model import build_model
+from stickslip_mj.maps.calibration import HALF_DIRECTIONS, InverseMap, measure, shipped_path
+from stickslip_mj.physics.drive import AXIS_ORDER, Mode
+from stickslip_mj.physics.model import build_model
 
 PRESET = "as-built"
 
@@ -26,7 +26,7 @@ def inv(built):
 
 
 def test_shipped_maps_match_the_current_model():
-    # A model change must be followed by `python -m stickslip_mj.calibration --regenerate`;
+    # A model change must be followed by `python -m stickslip_mj.maps.calibration --regenerate`;
     # this fails with that instruction otherwise.
     for name in ("nominal", "as-built"):
         m = InverseMap.for_model(build_model(name))
@@ -167,7 +167,7 @@ def test_cli_bad_input_is_one_line(tmp_path):
 
 def test_batching_does_not_change_results(built, inv, monkeypatch):
     # Runs are independent: measuring in batches of one gives bit-identical velocities.
-    import stickslip_mj.calibration as calmod
+    import stickslip_mj.maps.calibration as calmod
 
     t = calmod.Timing(soft_start=0.002, settle=0.0, window=0.004)
     cmds = [inv.commands(np.array([0.01, 0, 0])), inv.commands(np.array([0, -0.02, 0.5]))]

@@ -11,9 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from controllers import ScenarioError, load_scenario, scenario_from_dict
-from stickslip_mj import camera as C
-from stickslip_mj.render import EGLUnavailableError
-from stickslip_mj.trajectory import quat_from_yaw
+from stickslip_mj.closed_loop import camera as C
+from stickslip_mj.physics.trajectory import quat_from_yaw
+from stickslip_mj.viz.render import EGLUnavailableError
 
 EXPERIMENT = "scenarios/paper_experiment.toml"
 N_POSES = 60
@@ -185,7 +185,7 @@ def test_make_camera_kinds(as_built, scenario):
 
 
 def test_workspace_view_inscribes_the_workspace(as_built, scenario):
-    from stickslip_mj.render import camera_projection
+    from stickslip_mj.viz.render import camera_projection
 
     ws = scenario.world.workspace
     view = C.workspace_view(ws.center, ws.radius, width=640, height=480)

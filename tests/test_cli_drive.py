@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from stickslip_mj.cli import main
-from stickslip_mj.trajectory import Trajectory
+from stickslip_mj.physics.trajectory import Trajectory
 
 SHORT = ["--soft-start", "0.005", "--settle", "0.0", "--duration", "0.005"]
 
@@ -64,7 +64,7 @@ def test_bad_input_is_one_line_and_nonzero(args, needle, tmp_path):
 
 
 def test_set_changes_the_physics_it_names(capsys):
-    from stickslip_mj.params import get_preset, override
+    from stickslip_mj.physics.params import get_preset, override
 
     p = override(get_preset("nominal"), "robot.contact.restitution=0.5")
     assert p.robot.contact.restitution == 0.5

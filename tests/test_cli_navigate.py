@@ -60,7 +60,7 @@ def test_unknown_model_is_refused(capsys):
 def test_physics_model_writes_a_renderable_trajectory(tmp_path, capsys):
     import json
 
-    from stickslip_mj.trajectory import Trajectory
+    from stickslip_mj.physics.trajectory import Trajectory
 
     scenario = SHORT.parent / "physics_short.toml"
     rc = main(["navigate", "--model", "physics", "--controller", "favoured", "--scenario",

@@ -1,8 +1,9 @@
 """The foot contact, measured on the simulation and held against the materials' closed forms.
 
 The contact stiffness and damping come from Hertz's and Mindlin's contact of the ruby ball on
-float glass (``stickslip_mj.params.Contact``). These tests recompute the closed forms here from
-the raw material constants, rest the robot on the plate, and read the static penetration, the
+float glass (``stickslip_mj.physics.params.Contact``). These tests recompute the closed forms
+here from the raw material constants, rest the robot on the plate, and read the static penetration,
+the
 vertical mode and the creep of stuck feet off the simulation.
 """
 
@@ -17,9 +18,9 @@ import numpy as np
 import pytest
 from mujoco import rollout
 
-from stickslip_mj.drive import axis_weights
-from stickslip_mj.model import FOOT_GEOMS
-from stickslip_mj.sim import settled_state
+from stickslip_mj.physics.drive import axis_weights
+from stickslip_mj.physics.model import FOOT_GEOMS
+from stickslip_mj.physics.sim import settled_state
 
 G = 9.81
 

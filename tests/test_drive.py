@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from stickslip_mj.drive import (
+from stickslip_mj.errors import UserError
+from stickslip_mj.physics.drive import (
     Axis,
     AxisCommand,
     Drive,
@@ -17,8 +18,7 @@ from stickslip_mj.drive import (
     flyback_time,
     validate_stepping,
 )
-from stickslip_mj.errors import UserError
-from stickslip_mj.params import Amplifier, Robot
+from stickslip_mj.physics.params import Amplifier, Robot
 
 DT = 1e-6
 # The waveform shapes are checked with an ideal converter; the DAC step is tested on its own.

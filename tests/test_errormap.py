@@ -7,8 +7,9 @@ import pytest
 from matplotlib.figure import Figure
 
 from controllers.velocity_error import FunctionError
-from stickslip_mj.calibration import InverseMap
-from stickslip_mj.errormap import (
+from stickslip_mj.errors import UserError
+from stickslip_mj.maps.calibration import InverseMap
+from stickslip_mj.maps.errormap import (
     C_FLOOR,
     Constraint,
     ErrorMapResult,
@@ -19,10 +20,9 @@ from stickslip_mj.errormap import (
     measure_requests,
     plane_requests,
 )
-from stickslip_mj.errors import UserError
-from stickslip_mj.model import build_model
-from stickslip_mj.plots_errormap import plot_axis_errors, plot_error_contours
-from stickslip_mj.surrogate import SurrogateError
+from stickslip_mj.maps.surrogate import SurrogateError
+from stickslip_mj.physics.model import build_model
+from stickslip_mj.viz.plots_errormap import plot_axis_errors, plot_error_contours
 
 L = 0.01
 

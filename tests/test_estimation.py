@@ -17,9 +17,8 @@ from controllers import (
     scenario_from_dict,
     se2_step,
 )
-from stickslip_mj.camera import AnalyticCamera
-from stickslip_mj.errors import UserError
-from stickslip_mj.estimation import (
+from stickslip_mj.closed_loop.camera import AnalyticCamera
+from stickslip_mj.closed_loop.estimation import (
     PoseKalmanFilter,
     make_estimator,
     se2_increment,
@@ -27,6 +26,7 @@ from stickslip_mj.estimation import (
     stop_reached,
     wrap,
 )
+from stickslip_mj.errors import UserError
 
 EXPERIMENT = "scenarios/paper_experiment.toml"
 SETTINGS = EstimatorSettings(kind="kalman", process_noise_xy=1e-4, process_noise_theta=1e-2,

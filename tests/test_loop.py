@@ -9,11 +9,16 @@ import numpy as np
 import pytest
 
 from controllers import Disc, SphereWorld, load_scenario
-from stickslip_mj.calibration import InverseMap
-from stickslip_mj.drive import Mode
-from stickslip_mj.episodes import run_physics
-from stickslip_mj.loop import LoopSettings, commands_for, path_jerkiness, run_closed_loop
-from stickslip_mj.world_scene import build_navigation_model
+from stickslip_mj.closed_loop.episodes import run_physics
+from stickslip_mj.closed_loop.loop import (
+    LoopSettings,
+    commands_for,
+    path_jerkiness,
+    run_closed_loop,
+)
+from stickslip_mj.maps.calibration import InverseMap
+from stickslip_mj.physics.drive import Mode
+from stickslip_mj.physics.world_scene import build_navigation_model
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "scenarios"
 

@@ -1,5 +1,6 @@
 """The MJCF model: compiles, steps cleanly, every element named, structure pinned, and the
-values written in the XML are those stickslip_mj.params derives from geometry and material."""
+values written in the XML are those stickslip_mj.physics.params derives from geometry and
+material."""
 
 from __future__ import annotations
 
@@ -11,8 +12,8 @@ import numpy as np
 import pytest
 
 from stickslip_mj.errors import UserError
-from stickslip_mj.model import CHANNELS, MODEL_DIR, ROBOT_XML, SCENE_XML, build_model
-from stickslip_mj.params import Imperfections, ImperfectionSpread, get_preset
+from stickslip_mj.physics.model import CHANNELS, MODEL_DIR, ROBOT_XML, SCENE_XML, build_model
+from stickslip_mj.physics.params import Imperfections, ImperfectionSpread, get_preset
 
 OBJECTS = {
     "body": (mujoco.mjtObj.mjOBJ_BODY, "nbody"),

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from stickslip_mj import render as R
-from stickslip_mj import video as V
 from stickslip_mj.cli import main
-from stickslip_mj.drive import Axis, AxisCommand
-from stickslip_mj.model import build_model
-from stickslip_mj.sim import run_open_loop
-from stickslip_mj.trajectory import Trajectory, quat_from_yaw
+from stickslip_mj.physics.drive import Axis, AxisCommand
+from stickslip_mj.physics.model import build_model
+from stickslip_mj.physics.sim import run_open_loop
+from stickslip_mj.physics.trajectory import Trajectory, quat_from_yaw
+from stickslip_mj.viz import render as R
+from stickslip_mj.viz import video as V
 
 W, H = 640, 480
 

@@ -7,11 +7,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from stickslip_mj.drive import Axis, AxisCommand, Drive
 from stickslip_mj.errors import SimulationError, UserError
-from stickslip_mj.model import build_model
-from stickslip_mj.sim import Runner, place, run_open_loop, settled_state
-from stickslip_mj.trajectory import Trajectory
+from stickslip_mj.physics.drive import Axis, AxisCommand, Drive
+from stickslip_mj.physics.model import build_model
+from stickslip_mj.physics.sim import Runner, place, run_open_loop, settled_state
+from stickslip_mj.physics.trajectory import Trajectory
 
 
 def controls(built, n):
@@ -61,7 +61,7 @@ def test_batched_simulations_equal_single_ones(nominal, as_built):
 
 
 def test_same_seed_gives_bit_identical_trajectories():
-    from stickslip_mj.params import Imperfections, get_preset
+    from stickslip_mj.physics.params import Imperfections, get_preset
     p = get_preset("nominal")
     a = build_model(p.replace(name="s", imperfections=Imperfections.draw(11), seed=11))
     b = build_model(p.replace(name="s", imperfections=Imperfections.draw(11), seed=11))

@@ -12,8 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stickslip_mj.drive import Axis, AxisCommand
-from stickslip_mj.laws import (
+from stickslip_mj.maps.stickslip_laws import (
     DriveSetting,
     LinearFit,
     back_slip,
@@ -21,7 +20,8 @@ from stickslip_mj.laws import (
     measure,
     standstill_drift,
 )
-from stickslip_mj.sim import run_open_loop
+from stickslip_mj.physics.drive import Axis, AxisCommand
+from stickslip_mj.physics.sim import run_open_loop
 
 STEP_SPREAD = 0.064 + 0.021  # band spread of the step + numerical error, see module docstring
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 
-from stickslip_mj.calibration import DEFAULT_GRID, HALF_DIRECTIONS, calibrate
 from stickslip_mj.errors import UserError
-from stickslip_mj.model import build_model
-from stickslip_mj.params import DEFAULT_PRESET, PRESET_NAMES
+from stickslip_mj.maps.calibration import DEFAULT_GRID, HALF_DIRECTIONS, calibrate
+from stickslip_mj.physics.model import build_model
+from stickslip_mj.physics.params import DEFAULT_PRESET, PRESET_NAMES
 from stickslip_mj.progress import Progress
 
 

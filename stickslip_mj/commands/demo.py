@@ -7,14 +7,14 @@ import json
 import pathlib
 import time
 
-from stickslip_mj.drive import Axis, AxisCommand
 from stickslip_mj.errors import UserError
 from stickslip_mj.files import atomic_path
-from stickslip_mj.model import build_model
-from stickslip_mj.params import DEFAULT_PRESET, PRESET_NAMES
-from stickslip_mj.plots import axes_figure, save_figure
+from stickslip_mj.physics.drive import Axis, AxisCommand
+from stickslip_mj.physics.model import build_model
+from stickslip_mj.physics.params import DEFAULT_PRESET, PRESET_NAMES
+from stickslip_mj.physics.sim import run_open_loop
 from stickslip_mj.progress import Progress
-from stickslip_mj.sim import run_open_loop
+from stickslip_mj.viz.plots import axes_figure, save_figure
 
 AXES_DRIVES = {
     "+x": (Axis.X, 1), "-x": (Axis.X, -1), "+y": (Axis.Y, 1), "-y": (Axis.Y, -1),
@@ -57,8 +57,8 @@ def navigation_demo(out: pathlib.Path, scenario_path: str, preset: str, t_end: f
                     quiet: bool) -> tuple[dict, list]:
     """Section IV: both controllers on the kinematic model and on the physics; Figs. 5-7."""
     from controllers import ScenarioError, load_scenario, simulate
-    from stickslip_mj.episodes import CONTROLLERS, run_physics, save_result
-    from stickslip_mj.plots_navigation import navigation_figures
+    from stickslip_mj.closed_loop.episodes import CONTROLLERS, run_physics, save_result
+    from stickslip_mj.viz.plots_navigation import navigation_figures
 
     try:
         scenario = load_scenario(scenario_path)
@@ -92,14 +92,14 @@ def navigation_demo(out: pathlib.Path, scenario_path: str, preset: str, t_end: f
 
 def render_demo(out: pathlib.Path, result, quiet: bool) -> dict:
     """Snapshot sheet (like the paper's Fig. 10) and video of one physics run."""
-    from stickslip_mj.render import (
+    from stickslip_mj.viz.render import (
         Renderer,
         nearest_samples,
         replay_model,
         snapshot_sheet,
         snapshots,
     )
-    from stickslip_mj.video import video_times, write_video
+    from stickslip_mj.viz.video import video_times, write_video
 
     traj = result.trajectory
     built, _ = replay_model(traj)

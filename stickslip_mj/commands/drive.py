@@ -6,13 +6,13 @@ import argparse
 import json
 import math
 
-from stickslip_mj.drive import AXIS_ORDER, Axis, AxisCommand, validate_stepping
 from stickslip_mj.errors import UserError
-from stickslip_mj.laws import SETTLE, SOFT_START
-from stickslip_mj.model import build_model
-from stickslip_mj.params import DEFAULT_PRESET, PRESET_NAMES, get_preset, override
+from stickslip_mj.maps.stickslip_laws import SETTLE, SOFT_START
+from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, validate_stepping
+from stickslip_mj.physics.model import build_model
+from stickslip_mj.physics.params import DEFAULT_PRESET, PRESET_NAMES, get_preset, override
+from stickslip_mj.physics.sim import run_open_loop
 from stickslip_mj.progress import Progress
-from stickslip_mj.sim import run_open_loop
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -38,7 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="change one physical or numerical value of the preset, e.g. "
                         "robot.contact.restitution=0.9 or robot.tube.quality_factor=30 "
-                        "(repeatable; the names are those of stickslip_mj.params)")
+                        "(repeatable; the names are those of stickslip_mj.physics.params)")
     p.add_argument("--contacts", action="store_true", help="record foot contact forces")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", metavar="FILE.npz", help="save the trajectory")

@@ -7,20 +7,20 @@ import json
 import math
 import pathlib
 
-from stickslip_mj.calibration import InverseMap
-from stickslip_mj.drive import Axis
-from stickslip_mj.errormap import (
+from stickslip_mj.errors import UserError
+from stickslip_mj.maps.calibration import InverseMap
+from stickslip_mj.maps.errormap import (
     DEFAULT_AXIS_POINTS,
     DEFAULT_MARGIN,
     PLANES,
     measure_errormap,
     plane_requests,
 )
-from stickslip_mj.errors import UserError
-from stickslip_mj.model import build_model
-from stickslip_mj.params import DEFAULT_PRESET, PRESET_NAMES
-from stickslip_mj.plots_errormap import plot_axis_errors, plot_error_contours, save_figure
+from stickslip_mj.physics.drive import Axis
+from stickslip_mj.physics.model import build_model
+from stickslip_mj.physics.params import DEFAULT_PRESET, PRESET_NAMES
 from stickslip_mj.progress import Progress
+from stickslip_mj.viz.plots_errormap import plot_axis_errors, plot_error_contours, save_figure
 
 
 def register(sub: argparse._SubParsersAction) -> None:

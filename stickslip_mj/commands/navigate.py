@@ -34,8 +34,8 @@ def _run_kinematic(scenario: Scenario, controller: str, seed: int) -> KinematicR
 
 def _run_physics(scenario: Scenario, controller: str, seed: int, *, preset: str | None = None,
                  t_end: float | None = None, json_out: bool = False):
-    """The closed loop on the MuJoCo model (stickslip_mj.episodes)."""
-    from stickslip_mj.episodes import run_physics
+    """The closed loop on the MuJoCo model (stickslip_mj.closed_loop.episodes)."""
+    from stickslip_mj.closed_loop.episodes import run_physics
     from stickslip_mj.progress import Progress
 
     with Progress(f"physics {controller}", enabled=not json_out) as progress:
@@ -74,14 +74,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    from stickslip_mj.trajectory import atomic_savez
+    from stickslip_mj.physics.trajectory import atomic_savez
 
     atomic_savez(path, arrays)
 
 
 def _write_figures(scenario: Scenario, label: str, res: KinematicResult, out: Path) -> list[Path]:
-    from stickslip_mj.plots import save_figure
-    from stickslip_mj.plots_navigation import navigation_figures
+    from stickslip_mj.viz.plots import save_figure
+    from stickslip_mj.viz.plots_navigation import navigation_figures
 
     return [save_figure(fig, out / f"{name}_{label}.png", dpi=120)
             for name, fig in navigation_figures(scenario.world, {label: res}).items()]
@@ -114,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
     stem = f"{scenario.name}_{args.model}_{args.controller}"
     npz = out / f"{stem}.npz"
     if args.model == "physics":
-        from stickslip_mj.episodes import save_result
+        from stickslip_mj.closed_loop.episodes import save_result
 
         npz, _ = save_result(res, out, stem)
     else:

@@ -13,7 +13,7 @@ DEFAULT_OUT = Path("stickslip-out") / "render"
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``render`` parser and set ``func=run``."""
-    from stickslip_mj.render import CAMERAS, MAX_SIZE
+    from stickslip_mj.viz.render import CAMERAS, MAX_SIZE
 
     p = subparsers.add_parser(
         "render",
@@ -48,7 +48,8 @@ def _number(name: str, text: str, *, lo: float, hi: float, integer: bool = False
 
 def run(args: argparse.Namespace) -> int:
     """Run the subcommand; bad input raises :class:`UserError`."""
-    from stickslip_mj.render import (
+    from stickslip_mj.physics.trajectory import Trajectory
+    from stickslip_mj.viz.render import (
         CAMERAS,
         MAX_SIZE,
         Renderer,
@@ -57,8 +58,7 @@ def run(args: argparse.Namespace) -> int:
         snapshot_sheet,
         snapshots,
     )
-    from stickslip_mj.trajectory import Trajectory
-    from stickslip_mj.video import MAX_FPS, video_times, write_video
+    from stickslip_mj.viz.video import MAX_FPS, video_times, write_video
 
     width = _number("width", args.width, lo=1, hi=MAX_SIZE, integer=True)
     height = _number("height", args.height, lo=1, hi=MAX_SIZE, integer=True)
@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     snaps = snapshots(traj, panels=panels, camera=args.camera, width=width, height=height,
                       built=built)
     fig = snapshot_sheet(snaps, title=f"{stem} ({traj.meta.get('preset')}, {args.camera} camera)")
-    from stickslip_mj.plots import save_figure
+    from stickslip_mj.viz.plots import save_figure
 
     sheet = save_figure(fig, out / f"{stem}_snapshots.png", dpi=150)
     print(f"wrote {sheet} ({len(snaps.times)} panels, scale bar {snaps.bar_length * 1e3:g} mm)")

@@ -10,7 +10,7 @@ from collections.abc import Iterable
 import numpy as np
 
 from stickslip_mj.files import atomic_path
-from stickslip_mj.trajectory import Trajectory
+from stickslip_mj.physics.trajectory import Trajectory
 
 MIN_VIDEO_S = 10.0  # shorter runs are slowed down to this length, s
 MAX_VIDEO_S = 60.0  # longer runs are sped up to this length, s

@@ -9,7 +9,7 @@ Runner advances every robot by the period in C. Several robots (e.g. both contro
 same start) run as one batch on all cores.
 
 Collisions are read from MuJoCo's contacts: the platform's bumper disc carries a contact sensor
-that fires when it touches an obstacle body or the boundary wall (stickslip_mj.world_scene).
+that fires when it touches an obstacle body or the boundary wall (stickslip_mj.physics.world_scene).
 """
 
 from __future__ import annotations
@@ -21,11 +21,11 @@ from typing import Protocol
 
 import numpy as np
 
-from stickslip_mj.calibration import InverseMap
-from stickslip_mj.drive import Axis, AxisCommand, Drive, Mode
-from stickslip_mj.model import BuiltModel
-from stickslip_mj.sim import Recorder, Runner
-from stickslip_mj.trajectory import Trajectory, to_body
+from stickslip_mj.maps.calibration import InverseMap
+from stickslip_mj.physics.drive import Axis, AxisCommand, Drive, Mode
+from stickslip_mj.physics.model import BuiltModel
+from stickslip_mj.physics.sim import Recorder, Runner
+from stickslip_mj.physics.trajectory import Trajectory, to_body
 
 REACH_DISTANCE = 1e-4  # m, the paper's 100 um
 
@@ -183,7 +183,7 @@ def path_jerkiness(xy: np.ndarray, min_move: float = 0.5e-6) -> float:
 
 
 class Estimator(Protocol):
-    """What a closed loop needs from a state estimator (stickslip_mj.estimation)."""
+    """What a closed loop needs from a state estimator (stickslip_mj.closed_loop.estimation)."""
 
     def predict(self, u_body: np.ndarray, dt: float) -> None:
         """Advance by holding the commanded body velocity for dt seconds."""
@@ -234,7 +234,7 @@ def run_closed_loop(models: Sequence[BuiltModel], controllers: Sequence,
     """Run one closed-loop episode per controller, all robots in one batch.
 
     Args:
-        models: navigation-scene models (stickslip_mj.world_scene), one per robot.
+        models: navigation-scene models (stickslip_mj.physics.world_scene), one per robot.
         controllers: objects with ``commands(q (n, 3)) -> (u (n, 3), direction (n,))``.
         imaps: inverse drive maps, one per robot.
         world: the controllers.SphereWorld (for clearance).

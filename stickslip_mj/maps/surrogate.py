@@ -1,6 +1,7 @@
 """A fast surrogate of the physics: the measured error map e(u) interpolated, for model (2).
 
-:class:`SurrogateError` takes one or more measured :class:`~stickslip_mj.errormap.ErrorMapResult`
+:class:`SurrogateError` takes one or more measured
+:class:`~stickslip_mj.maps.errormap.ErrorMapResult`
 (planes xy, x-theta, y-theta of one robot) and is a deterministic callable ``e(u)``, ``(n, 3) ->
 (n, 3)`` (or ``(3,) -> (3,)``), body frame, SI, which ``controllers.kinematic.simulate`` accepts in
 place of the paper's random error model.
@@ -26,9 +27,9 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
-from stickslip_mj.drive import AXIS_ORDER
-from stickslip_mj.errormap import ErrorMapResult
 from stickslip_mj.errors import UserError
+from stickslip_mj.maps.errormap import ErrorMapResult
+from stickslip_mj.physics.drive import AXIS_ORDER
 
 
 class SurrogateError:
@@ -69,7 +70,7 @@ class SurrogateError:
             UserError: no shipped map for the preset, or maps measured on other model files
                 (regenerate them with ``stickslip errormap``).
         """
-        from stickslip_mj.calibration import DATA_DIR
+        from stickslip_mj.maps.calibration import DATA_DIR
 
         name = built.preset.name
         paths = sorted(DATA_DIR.glob(f"errormap_{name}_*.npz"))

@@ -24,10 +24,10 @@ import mujoco.batch
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from stickslip_mj.drive import Axis, AxisCommand, Drive
 from stickslip_mj.errors import SimulationError, UserError
-from stickslip_mj.model import CHANNELS, FOOT_GEOMS, BuiltModel
-from stickslip_mj.trajectory import Trajectory, quat_from_yaw, yaw_from_quat
+from stickslip_mj.physics.drive import Axis, AxisCommand, Drive
+from stickslip_mj.physics.model import CHANNELS, FOOT_GEOMS, BuiltModel
+from stickslip_mj.physics.trajectory import Trajectory, quat_from_yaw, yaw_from_quat
 
 SETTLE_TIME = 20e-3  # s at zero volts before an episode: the feet take their static loads
 CHUNK_TIME = 2e-3  # s of simulated time per C call (a trade of memory against call overhead)

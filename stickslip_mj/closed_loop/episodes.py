@@ -15,13 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers import Scenario, ScenarioError, a_for_period
-from stickslip_mj.calibration import InverseMap
+from stickslip_mj.closed_loop.loop import LoopResult, LoopSettings, Sensing, run_closed_loop
 from stickslip_mj.errors import UserError
-from stickslip_mj.loop import LoopResult, LoopSettings, Sensing, run_closed_loop
-from stickslip_mj.model import build_model
-from stickslip_mj.params import DEFAULT_PRESET
-from stickslip_mj.trajectory import atomic_savez
-from stickslip_mj.world_scene import build_navigation_model
+from stickslip_mj.maps.calibration import InverseMap
+from stickslip_mj.physics.model import build_model
+from stickslip_mj.physics.params import DEFAULT_PRESET
+from stickslip_mj.physics.trajectory import atomic_savez
+from stickslip_mj.physics.world_scene import build_navigation_model
 
 CONTROLLERS = ("favoured", "whole-space")
 # The favoured law keeps its axis until another is this much better (controllers.laws): on the
@@ -59,7 +59,7 @@ def physics_u_max(preset: str, scenario: Scenario) -> tuple[np.ndarray, str]:
     Falls back to the scenario's [controller] u_max where no constraint holds on every axis.
     """
     try:
-        from stickslip_mj.errormap import shipped_constraint
+        from stickslip_mj.maps.errormap import shipped_constraint
     except ImportError:
         return np.asarray(scenario.controller.u_max, float), "scenario"
     cons = shipped_constraint(preset)
@@ -154,8 +154,8 @@ def make_sensing(scenario: Scenario, built, seed: int) -> Sensing:
     est_cfg = getattr(scenario, "estimator", None)
     if cam_cfg is None or cam_cfg.kind == "none":
         return Sensing()
-    from stickslip_mj.camera import make_camera
-    from stickslip_mj.estimation import make_estimator
+    from stickslip_mj.closed_loop.camera import make_camera
+    from stickslip_mj.closed_loop.estimation import make_estimator
 
     camera = make_camera(dataclasses.replace(cam_cfg, seed=seed), built, scenario.world)
     estimator = None

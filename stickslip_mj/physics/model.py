@@ -11,9 +11,9 @@ import mujoco
 import numpy as np
 
 from stickslip_mj.errors import UserError
-from stickslip_mj.params import Preset, get_preset, validate_preset
+from stickslip_mj.physics.params import Preset, get_preset, validate_preset
 
-MODEL_DIR = pathlib.Path(__file__).resolve().parent.parent / "models" / "miniman3"
+MODEL_DIR = pathlib.Path(__file__).resolve().parents[2] / "models" / "miniman3"
 SCENE_XML = MODEL_DIR / "scene.xml"
 ROBOT_XML = MODEL_DIR / "miniman3.xml"
 

@@ -15,7 +15,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from stickslip_mj.files import atomic_path
-from stickslip_mj.trajectory import Trajectory
+from stickslip_mj.physics.trajectory import Trajectory
 
 
 def new_axes(ax: Axes | None, **subplot_kw) -> Axes:

@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 
 from stickslip_mj.errors import UserError
-from stickslip_mj.model import (
+from stickslip_mj.physics.model import (
     SCENE_XML,
     BuiltModel,
     apply_preset,
@@ -26,7 +26,7 @@ from stickslip_mj.model import (
     finish_model,
     load_spec,
 )
-from stickslip_mj.params import Preset, get_preset, validate_preset
+from stickslip_mj.physics.params import Preset, get_preset, validate_preset
 
 WALL_SEGMENTS = 24  # a 60 mm ring in 24 chords deviates by at most 0.5 mm
 OBSTACLE_HEIGHT = 0.010  # m, tall enough to meet the platform (centre 15.5 mm up)

@@ -8,8 +8,9 @@ The reduction
 -------------
 For a robot without imperfections (three identical legs, centre of mass over the centroid of the
 feet) under a pure x drive, each leg's radial channel carries ``cos(a_i) * v`` and its tangential
-channel ``-sin(a_i) * v`` (:func:`stickslip_mj.drive.axis_weights`). The actuator filter is linear,
-so the filtered channel voltages keep these weights, and the two slide-joint forces of leg i sum to
+channel ``-sin(a_i) * v`` (:func:`stickslip_mj.physics.drive.axis_weights`). The actuator filter
+is linear, so the filtered channel voltages keep these weights, and the two slide-joint forces
+of leg i sum to
 ``gain * v_f * (cos a (cos a, sin a) + sin a (sin a, -cos a)) = gain * v_f * (1, 0)``: the same
 force along world +x on every tip (for body y: along +y, with the same equations). The springs and
 dampers of the two joints are equal, so the tip deflection ``u`` stays along x and is the same on
@@ -66,11 +67,11 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 from scipy.optimize import brentq
 
-from stickslip_mj.drive import Axis, flyback_time, validate_stepping
 from stickslip_mj.errors import SimulationError, UserError
-from stickslip_mj.params import Amplifier, Imperfections, Preset, get_preset
+from stickslip_mj.physics.drive import Axis, flyback_time, validate_stepping
+from stickslip_mj.physics.params import Amplifier, Imperfections, Preset, get_preset
 
-GRAVITY = 9.81  # m/s^2, as the scene and stickslip_mj.laws use
+GRAVITY = 9.81  # m/s^2, as the scene and stickslip_mj.maps.stickslip_laws use
 RTOL = 1e-10  # solve_ivp relative tolerance
 SETTLE_RTOL = 1e-4  # two consecutive windows' mean steps agree to this share
 MAX_CYCLES = 4000  # give up (SimulationError) when not settled after this many cycles

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stickslip_mj.drive import AXIS_ORDER, Axis, AxisCommand
-from stickslip_mj.model import BuiltModel
-from stickslip_mj.sim import Runner, run_open_loop
-from stickslip_mj.trajectory import Trajectory
+from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand
+from stickslip_mj.physics.model import BuiltModel
+from stickslip_mj.physics.sim import Runner, run_open_loop
+from stickslip_mj.physics.trajectory import Trajectory
 
 # Default timing of a step measurement: the soft start raises amplitude and frequency over 30 ms;
 # the body, accelerated by friction alone (at most mu*g = 1.5 m/s^2, less while the feet slip

@@ -14,9 +14,9 @@ import numpy as np
 from scipy import ndimage
 
 from stickslip_mj.errors import UserError
-from stickslip_mj.model import CHANNELS, BuiltModel
-from stickslip_mj.render import LED_SITES, CameraView, Renderer, check_size
-from stickslip_mj.trajectory import Trajectory, yaw_from_quat
+from stickslip_mj.physics.model import CHANNELS, BuiltModel
+from stickslip_mj.physics.trajectory import Trajectory, yaw_from_quat
+from stickslip_mj.viz.render import LED_SITES, CameraView, Renderer, check_size
 
 # Measured statistics of the rendered camera at its defaults (640 x 480 px, 16 grey levels of
 # noise, the 75 mm field of paper_experiment.toml, 400 poses); see docs/experiment.md for how.

@@ -1,6 +1,6 @@
 """Velocity-error maps e(u) = performed - requested measured on the physics through the inverse map.
 
-A requested body velocity u goes through :class:`~stickslip_mj.calibration.InverseMap` to axis
+A requested body velocity u goes through :class:`~stickslip_mj.maps.calibration.InverseMap` to axis
 commands, the physics runs them (batched, all cores) and the steady body velocity is measured as
 in the calibration; e(u) is the difference, in the body frame (m/s, m/s, rad/s). Nothing random
 is added: the Fig. 2 pattern (small error along the favoured axes, large in mixed directions,
@@ -33,11 +33,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stickslip_mj.calibration import InverseMap, Measured, Timing, measure
-from stickslip_mj.drive import AXIS_ORDER, Axis
 from stickslip_mj.errors import UserError
-from stickslip_mj.model import BuiltModel
-from stickslip_mj.trajectory import atomic_savez
+from stickslip_mj.maps.calibration import InverseMap, Measured, Timing, measure
+from stickslip_mj.physics.drive import AXIS_ORDER, Axis
+from stickslip_mj.physics.model import BuiltModel
+from stickslip_mj.physics.trajectory import atomic_savez
 
 FORMAT = "stickslip_mj.errormap"
 VERSION = 1
@@ -409,8 +409,8 @@ def shipped_constraint(preset: str) -> Constraint | None:
     Raises:
         UserError: the shipped map was measured on other model files than the current ones.
     """
-    from stickslip_mj.calibration import DATA_DIR
-    from stickslip_mj.model import build_model
+    from stickslip_mj.maps.calibration import DATA_DIR
+    from stickslip_mj.physics.model import build_model
 
     paths = sorted(DATA_DIR.glob(f"errormap_{preset}_*.npz"),
                    key=lambda q: (not q.stem.endswith("_xy"), q.name))

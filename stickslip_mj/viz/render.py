@@ -10,8 +10,8 @@ import mujoco
 import numpy as np
 
 from stickslip_mj.errors import UserError
-from stickslip_mj.model import CHANNELS, BuiltModel, build_model
-from stickslip_mj.trajectory import Trajectory
+from stickslip_mj.physics.model import CHANNELS, BuiltModel, build_model
+from stickslip_mj.physics.trajectory import Trajectory
 
 CAMERAS = ("top", "oblique")
 MAX_SIZE = 4096  # largest accepted image side, px (the offscreen buffer grows to fit up to this)

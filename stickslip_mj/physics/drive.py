@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stickslip_mj.errors import UserError
-from stickslip_mj.params import Amplifier, Robot
+from stickslip_mj.physics.params import Amplifier, Robot
 
 
 class Axis(enum.Enum):

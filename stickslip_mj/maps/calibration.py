@@ -18,9 +18,9 @@ the middle of the stroke (~10 ms at 1 mm/s). It is the fine mode for the last mi
 Mixed requests are composed by superposition per axis: each component gets the command of its
 own one-axis map and the drive superposes the axis waveforms on every electrode (clipped to the
 rated voltage). Nothing compensates the interaction, so a mixed request carries the emergent
-mixing error that :mod:`stickslip_mj.errormap` measures (the Fig. 2 pattern).
+mixing error that :mod:`stickslip_mj.maps.errormap` measures (the Fig. 2 pattern).
 
-Regenerate the shipped maps after a model change with ``python -m stickslip_mj.calibration
+Regenerate the shipped maps after a model change with ``python -m stickslip_mj.maps.calibration
 --regenerate`` (or ``stickslip calibrate --preset NAME --out stickslip_mj/data/map_NAME.npz``).
 """
 
@@ -41,15 +41,15 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from stickslip_mj.drive import AXIS_ORDER, Axis, AxisCommand, Mode
 from stickslip_mj.errors import UserError
-from stickslip_mj.model import BuiltModel
-from stickslip_mj.sim import run_open_loop
-from stickslip_mj.trajectory import atomic_savez
+from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, Mode
+from stickslip_mj.physics.model import BuiltModel
+from stickslip_mj.physics.sim import run_open_loop
+from stickslip_mj.physics.trajectory import atomic_savez
 
 FORMAT = "stickslip_mj.inverse_map"
 VERSION = 1
-DATA_DIR = pathlib.Path(__file__).resolve().parent / "data"
+DATA_DIR = pathlib.Path(__file__).resolve().parents[1] / "data"
 HALF_DIRECTIONS: tuple[tuple[Axis, int], ...] = tuple((a, s) for a in AXIS_ORDER for s in (1, -1))
 # The calibrated band: the speed is linear in frequency up to ~1.2 kHz and rolls off (chaotic
 # hopping) above ~1.4 kHz; 50 Hz still gives two whole cycles in the measurement window.
@@ -466,7 +466,7 @@ def _check_provenance(path: pathlib.Path, prov: dict, built: BuiltModel) -> None
 def regenerate(presets: Sequence[str] = ("nominal", "as-built"), *, grid: int = DEFAULT_GRID,
                nthread: int = 0) -> list[pathlib.Path]:
     """Recalibrate and rewrite the shipped maps (after a model change)."""
-    from stickslip_mj.model import build_model
+    from stickslip_mj.physics.model import build_model
     from stickslip_mj.progress import Progress
 
     out = []
@@ -480,7 +480,7 @@ def regenerate(presets: Sequence[str] = ("nominal", "as-built"), *, grid: int = 
 
 
 def _main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m stickslip_mj.calibration",
+    parser = argparse.ArgumentParser(prog="python -m stickslip_mj.maps.calibration",
                                      description="Regenerate the shipped inverse maps.")
     parser.add_argument("--regenerate", action="store_true", required=True)
     parser.add_argument("--grid", type=int, default=DEFAULT_GRID)

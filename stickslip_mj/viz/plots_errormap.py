@@ -9,9 +9,9 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from stickslip_mj import plots
-from stickslip_mj.drive import AXIS_ORDER, Axis
-from stickslip_mj.errormap import ErrorMapResult
+from stickslip_mj.maps.errormap import ErrorMapResult
+from stickslip_mj.physics.drive import AXIS_ORDER, Axis
+from stickslip_mj.viz import plots
 
 
 def _axes(ax: Axes | None) -> Axes:

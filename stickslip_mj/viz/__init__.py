@@ -1,0 +1,4 @@
+"""Pictures.
+
+Pictures: EGL offscreen rendering, video, and matplotlib figures from result objects.
+"""
