@@ -14,13 +14,14 @@ from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.params import DEFAULT_PRESET, PRESET_NAMES
 from stickslip_mj.physics.sim import run_open_loop
 from stickslip_mj.progress import Progress
+from stickslip_mj.resources import SCENARIO_DIR
 from stickslip_mj.viz.plots import axes_figure, save_figure
 
 AXES_DRIVES = {
     "+x": (Axis.X, 1), "-x": (Axis.X, -1), "+y": (Axis.Y, 1), "-y": (Axis.Y, -1),
     "+theta": (Axis.THETA, 1), "-theta": (Axis.THETA, -1),
 }
-SCENARIO = pathlib.Path(__file__).resolve().parents[2] / "scenarios" / "paper_sim.toml"
+SCENARIO = SCENARIO_DIR / "paper_sim.toml"
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -46,10 +46,10 @@ from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, Mode
 from stickslip_mj.physics.model import BuiltModel
 from stickslip_mj.physics.sim import run_open_loop
 from stickslip_mj.physics.trajectory import atomic_savez
+from stickslip_mj.resources import DATA_DIR
 
 FORMAT = "stickslip_mj.inverse_map"
 VERSION = 1
-DATA_DIR = pathlib.Path(__file__).resolve().parents[1] / "data"
 HALF_DIRECTIONS: tuple[tuple[Axis, int], ...] = tuple((a, s) for a in AXIS_ORDER for s in (1, -1))
 # The calibrated band: the speed is linear in frequency up to ~1.2 kHz and rolls off (chaotic
 # hopping) above ~1.4 kHz; 50 Hz still gives two whole cycles in the measurement window.

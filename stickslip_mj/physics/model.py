@@ -12,8 +12,8 @@ import numpy as np
 
 from stickslip_mj.errors import UserError
 from stickslip_mj.physics.params import Preset, get_preset, validate_preset
+from stickslip_mj.resources import MODEL_DIR
 
-MODEL_DIR = pathlib.Path(__file__).resolve().parents[2] / "models" / "miniman3"
 SCENE_XML = MODEL_DIR / "scene.xml"
 ROBOT_XML = MODEL_DIR / "miniman3.xml"
 
