@@ -19,9 +19,9 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from controllers import load_scenario
 from stickslip_mj.closed_loop.episodes import make_controllers, setup_for
 from stickslip_mj.closed_loop.loop import LoopSettings, run_closed_loop
+from stickslip_mj.closed_loop.scenario import load_scenario
 from stickslip_mj.maps.calibration import InverseMap
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.sim import place, settled_state

@@ -20,7 +20,8 @@ import time
 
 import numpy as np
 
-from stickslip_mj.maps.stickslip_laws import DriveSetting, measure
+from stickslip_mj.maps.measure import Timing, measure
+from stickslip_mj.maps.stickslip_laws import DriveSetting
 from stickslip_mj.physics.drive import Axis
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.params import Numerics, get_preset
@@ -30,18 +31,17 @@ DRIVES = (DriveSetting.single(Axis.X, 600, 150), DriveSetting.single(Axis.X, 350
 LABELS = ("x 600 Hz um", "x 350/90V um", "th 600 mrad", "x 1 kHz um")
 SCALE = (1e6, 1e6, 1e3, 1e6)
 REGULAR = [1, 2]  # the points held to the 2% rule (x 600 Hz and 1 kHz are in the rocking regime)
-WINDOW = 0.03
+TIMING = Timing()  # the measurement's own (the calibration's): soft start, settling, window
 
 
 def run(**numerics) -> tuple[np.ndarray, float, float]:
     """Steps, largest lift (m) and cost (us per simulated step) at these settings."""
     built = build_model(get_preset("nominal").with_numerics(**numerics))
     t = time.perf_counter()
-    res = measure(built, DRIVES, nthread=1, window=WINDOW)
+    res = measure(built, DRIVES, timing=TIMING, nthread=1)
     wall = time.perf_counter() - t
-    nstep = len(DRIVES) * (0.06 + WINDOW) / built.model.opt.timestep
-    return (np.array([r.step_per_cycle for r in res]), max(r.max_lift for r in res),
-            wall / nstep * 1e6)
+    nstep = len(DRIVES) * TIMING.duration / built.model.opt.timestep
+    return res.step_per_cycle, float(res.max_lift.max()), wall / nstep * 1e6
 
 
 def main() -> None:
@@ -76,8 +76,8 @@ def main() -> None:
     for eps in (0.0, 1e-12, -1e-12, 2e-12):
         h = d.timestep * (1 + eps)
         built = build_model(get_preset("nominal").with_numerics(timestep=h))
-        r = measure(built, DRIVES[3:], nthread=1, window=0.1)[0]
-        spread.append(r.step_per_cycle)
+        r = measure(built, DRIVES[3:], timing=Timing(window=0.1), nthread=1)
+        spread.append(r.step_per_cycle[0])
     s = np.array(spread) * 1e6
     print(f"\nx 1 kHz, 150 V, 0.1 s window, timestep x (1 + {{0, 1e-12, -1e-12, 2e-12}}): "
           f"{', '.join(f'{v:.3f}' for v in s)} um (spread {np.ptp(s) / s.mean():.1%})")

@@ -21,7 +21,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from stickslip_mj.maps.stickslip_laws import DriveSetting, measure  # noqa: E402
+from stickslip_mj.maps.measure import measure  # noqa: E402
+from stickslip_mj.maps.stickslip_laws import DriveSetting  # noqa: E402
 from stickslip_mj.physics.drive import Axis, AxisCommand  # noqa: E402
 from stickslip_mj.physics.model import build_model  # noqa: E402
 from stickslip_mj.physics.params import get_preset  # noqa: E402
@@ -80,8 +81,8 @@ def main() -> None:
             p = p.replace(amplifier=dataclasses.replace(p.amplifier, min_flyback=mf))
         res = measure(build_model(p), [DriveSetting.single(Axis.X, f, 150.0) for f in STEPS],
                       nthread=2)
-        print(f"{label:>34s} | " + " | ".join(f"{r.step_per_cycle * 1e6:9.3f}" for r in res)
-              + f"   lift {max(r.max_lift for r in res) * 1e6:.3f}")
+        print(f"{label:>34s} | " + " | ".join(f"{s * 1e6:9.3f}" for s in res.step_per_cycle)
+              + f"   lift {res.max_lift.max() * 1e6:.3f}")
     axes[0].set_ylabel("tip deflection along x [um]")
     axes[1].set_ylabel("body x [um]")
     axes[1].set_xlabel("time [ms]")

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers import load_scenario
+from stickslip_mj.closed_loop.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 

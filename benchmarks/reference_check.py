@@ -26,15 +26,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from stickslip_mj.errors import SimulationError, UserError
-from stickslip_mj.maps.stickslip_laws import (
-    SETTLE,
-    SOFT_START,
-    WINDOW,
-    DriveSetting,
-    back_slip,
-    flyback_threshold,
-    step_result,
-)
+from stickslip_mj.maps.measure import Timing, steady_motion
+from stickslip_mj.maps.stickslip_laws import DriveSetting, back_slip, flyback_threshold
 from stickslip_mj.physics import reference
 from stickslip_mj.physics.drive import Axis, axis_weights, validate_stepping
 from stickslip_mj.physics.model import build_model
@@ -48,6 +41,8 @@ AMPLITUDES = (2, 4, 6, 8, 10, 15, 20, 30, 50, 75, 100, 150)
 QUICK_AMPLITUDES = (4, 8, 15, 50, 150)
 TEST_DRIVES = ((100.0, 150.0), (600.0, 150.0), (1000.0, 150.0))  # tests/test_reference.py
 FULL = 150.0
+# The timing tests/test_reference.py's MuJoCo tolerances were measured with (30 ms each).
+TIMING = Timing(soft_start=0.03, settle=0.03, window=0.03)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,13 +78,13 @@ def mid_ramp_start(traj, preset: Preset, t_from: float) -> float:
 def mujoco_point(built, f: float, a: float) -> tuple[float, float, float]:
     """MuJoCo step per cycle, mean back-slip (cycles from mid ramp) and max lift, one drive."""
     setting = DriveSetting.single(Axis.X, f, a)
-    (tr,) = run_open_loop(built, [setting.as_dict()], SOFT_START + SETTLE + WINDOW,
-                          soft_start=SOFT_START, record_every=5)
-    res = step_result(setting, tr, SOFT_START + SETTLE)
+    (tr,) = run_open_loop(built, [setting], TIMING.duration, soft_start=TIMING.soft_start,
+                          record_every=5)
+    res = steady_motion([setting], [tr], TIMING)
     # Cycles from mid ramp (as the reference counts them), at least one whole one in the run.
-    t0 = mid_ramp_start(tr, built.preset, max(SOFT_START, SOFT_START + SETTLE + WINDOW - 2 / f))
+    t0 = mid_ramp_start(tr, built.preset, max(TIMING.soft_start, TIMING.duration - 2 / f))
     bs = back_slip(tr, Axis.X, f, t0=t0)
-    return res.step_per_cycle, float(bs.per_cycle.mean()), res.max_lift
+    return float(res.step_per_cycle[0]), float(bs.per_cycle.mean()), float(res.max_lift[0])
 
 
 def point(built, f: float, a: float) -> Row:

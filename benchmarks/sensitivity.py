@@ -23,12 +23,12 @@ import time
 
 import numpy as np
 
+from stickslip_mj.maps.measure import Timing, measure
 from stickslip_mj.maps.stickslip_laws import (
     DriveSetting,
     amplitude_sweep,
     back_slip,
     frequency_sweep,
-    measure,
     superposition_error,
 )
 from stickslip_mj.physics.drive import Axis, AxisCommand
@@ -58,8 +58,8 @@ def variant(stiffness: float = 1.0, mu: float | None = None, qm: float | None = 
 
 
 def laws(built, nthread: int) -> list[float]:
-    step = measure(built, [DriveSetting.single(Axis.X, 1000, 150)], window=0.1,
-                   nthread=nthread)[0]
+    step = measure(built, [DriveSetting.single(Axis.X, 1000, 150)], timing=Timing(window=0.1),
+                   nthread=nthread)
     top = frequency_sweep(built, Axis.X, TOP, 150.0, nthread=nthread)
     amp = amplitude_sweep(built, Axis.X, AMPS, 500.0, nthread=nthread)
     mixed = superposition_error(built, (Axis.X, AxisCommand.stepping(1200, 150, 1)),
@@ -68,8 +68,8 @@ def laws(built, nthread: int) -> list[float]:
     (tr,) = run_open_loop(built, {Axis.X: AxisCommand.stepping(f, 150.0, 1)}, 0.03 + 3.0 / f,
                           soft_start=0.03, record_every=5)
     bs = back_slip(tr, Axis.X, f, t0=0.03 + 1.0 / f)
-    lift = max(step.max_lift, float(np.max(tr.height) - tr.height[0]))
-    return [step.step_per_cycle, float(np.max(top.velocity)), amp.threshold, mixed,
+    lift = max(float(step.max_lift[0]), float(np.max(tr.height) - tr.height[0]))
+    return [float(step.step_per_cycle[0]), float(np.max(top.velocity)), amp.threshold, mixed,
             float(bs.per_cycle.mean()), lift]
 
 

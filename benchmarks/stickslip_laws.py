@@ -17,14 +17,13 @@ import time
 
 import numpy as np
 
+from stickslip_mj.maps.measure import measure
 from stickslip_mj.maps.stickslip_laws import (
-    DriveSetting,
     LinearFit,
     amplitude_sweep,
     back_slip,
     flyback_threshold,
     frequency_sweep,
-    measure,
     standstill_drift,
 )
 from stickslip_mj.physics.drive import Axis, AxisCommand
@@ -91,14 +90,13 @@ def main() -> None:
         "x 1200 + theta 600": {Axis.X: AxisCommand.stepping(1200, 150, 1),
                                Axis.THETA: AxisCommand.stepping(600, 150, 1)},
     }
-    res = measure(built, [DriveSetting(tuple(c.items())) for c in settings.values()], nthread=2)
-    single = {k: r_.velocity_body for k, r_ in zip(settings, res, strict=True) if "+" not in k}
+    res = measure(built, list(settings.values()), nthread=2).velocity
+    single = {k: v for k, v in zip(settings, res, strict=True) if "+" not in k}
     lever = r.leg_radius  # theta errors scaled to foot arc length for a common norm
     scale = np.array([1.0, 1.0, lever])
     print(f"{'drive':>20s} | {'ux mm/s':>8s} | {'uy mm/s':>8s} | {'w rad/s':>8s} | "
           f"{'|e|/|u| vs sum of singles':>25s}")
-    for (k, r_) in zip(settings, res, strict=True):
-        v = r_.velocity_body
+    for k, v in zip(settings, res, strict=True):
         if "+" in k:
             parts = [p.strip() for p in k.split("+")]
             expect = sum(single[p] for p in parts)

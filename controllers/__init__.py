@@ -1,17 +1,18 @@
 """Navigation functions and favoured-direction controllers (no MuJoCo here)."""
 
+from controllers.errors import ScenarioError
 from controllers.kinematic import (
-    REACH_DISTANCE_M,
+    REACH_DISTANCE,
     BatchResult,
-    Controller,
     KinematicResult,
-    se2_step,
+    NavigationResult,
     simulate,
     simulate_batch,
 )
 from controllers.laws import (
     Argmax,
     Command,
+    Controller,
     FavouredController,
     Shaping,
     WholeSpaceController,
@@ -19,21 +20,19 @@ from controllers.laws import (
     body_gradient,
     rotation,
 )
-from controllers.navigation import KCheck, NavigationFunction, check_k, choose_k, wrap_angle
+from controllers.navigation import KCheck, NavigationFunction, check_k, choose_k
 from controllers.scenario import (
-    CAMERA_KINDS,
-    ESTIMATOR_KINDS,
-    CameraSettings,
+    CONTROLLERS,
     ControllerSettings,
     ErrorSettings,
-    EstimatorSettings,
     NavigationSettings,
-    PhysicsSettings,
     Scenario,
     SimulationSettings,
     load_scenario,
+    read_toml,
     scenario_from_dict,
 )
+from controllers.se2 import se2_step, wrap_angle
 from controllers.velocity_error import (
     ErrorFunction,
     ErrorModel,
@@ -44,15 +43,13 @@ from controllers.velocity_error import (
     as_error_model,
     mixing,
 )
-from controllers.world import Disc, ScenarioError, SphereWorld, random_world
+from controllers.world import Disc, SphereWorld, random_world
 
 __all__ = [
-    "CAMERA_KINDS",
-    "ESTIMATOR_KINDS",
-    "REACH_DISTANCE_M",
+    "CONTROLLERS",
+    "REACH_DISTANCE",
     "Argmax",
     "BatchResult",
-    "CameraSettings",
     "Command",
     "Controller",
     "ControllerSettings",
@@ -60,16 +57,15 @@ __all__ = [
     "ErrorFunction",
     "ErrorModel",
     "ErrorSettings",
-    "EstimatorSettings",
     "FavouredController",
     "FunctionError",
     "KCheck",
     "KinematicResult",
     "NavigationFunction",
+    "NavigationResult",
     "NavigationSettings",
     "NoError",
     "PaperError",
-    "PhysicsSettings",
     "Scenario",
     "ScenarioError",
     "Shaping",
@@ -85,6 +81,7 @@ __all__ = [
     "load_scenario",
     "mixing",
     "random_world",
+    "read_toml",
     "rotation",
     "scenario_from_dict",
     "se2_step",

@@ -8,43 +8,47 @@ from typing import Protocol
 
 import numpy as np
 
-from controllers.navigation import NavigationFunction, wrap_angle
+from controllers.laws import Controller
+from controllers.navigation import NavigationFunction
+from controllers.se2 import se2_step, wrap_angle
 from controllers.velocity_error import ErrorFunction, ErrorModel, as_error_model
 from controllers.world import SphereWorld
 
-REACH_DISTANCE_M = 1e-4
+REACH_DISTANCE = 1e-4
 """Distance (m) used for ``time_to_100um_s``: the 100 um stop radius of the paper's experiment."""
 
 
-class Controller(Protocol):
-    """The interface both laws offer to the simulator."""
+class NavigationResult(Protocol):
+    """What both models' results offer to analysis and plots: one run at the control instants.
 
-    def commands(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Body velocities ``(n, 3)`` and favoured axes ``(n,)`` (-1: whole space) for poses."""
+    :class:`KinematicResult` (models (1)/(2)) and ``stickslip_mj``'s ``LoopResult`` (the
+    physics) both satisfy it.
+    """
+
+    @property
+    def t(self) -> np.ndarray:
+        """Control instants ``(n,)``, s."""
         ...
 
+    @property
+    def pose(self) -> np.ndarray:
+        """True pose ``(n, 3)`` (m, m, rad; theta continuous)."""
+        ...
 
-def se2_step(q: np.ndarray, twist: np.ndarray, h: float) -> np.ndarray:
-    """Exact pose after holding a body-frame twist for ``h`` seconds.
+    @property
+    def u(self) -> np.ndarray:
+        """Requested body velocity held from each instant ``(n, 3)``, m/s, m/s, rad/s."""
+        ...
 
-    Model (1)/(2) read ``q' = R(theta) (u + e)``; with ``u + e`` constant in the body frame the
-    solution is the SE(2) exponential, so the step has no integration error at all.
+    @property
+    def direction(self) -> np.ndarray:
+        """Favoured axis per instant ``(n,)``: 0 x, 1 y, 2 theta, -1 whole space."""
+        ...
 
-    Args:
-        q: Poses ``(n, 3)`` (m, m, rad).
-        twist: Body velocities ``(n, 3)`` (m/s, m/s, rad/s).
-        h: Hold time (s).
-
-    Returns:
-        New poses ``(n, 3)``; theta is not wrapped (it stays continuous).
-    """
-    phi = twist[:, 2] * h
-    a = np.sinc(phi / math.pi)  # sin(phi)/phi
-    b = 0.5 * phi * np.sinc(phi / (2 * math.pi)) ** 2  # (1 - cos(phi))/phi
-    dxb = h * (a * twist[:, 0] - b * twist[:, 1])
-    dyb = h * (b * twist[:, 0] + a * twist[:, 1])
-    c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
-    return np.stack([q[:, 0] + c * dxb - s * dyb, q[:, 1] + s * dxb + c * dyb, q[:, 2] + phi], 1)
+    @property
+    def distance(self) -> np.ndarray:
+        """Distance of the reference point to the goal ``(n,)``, m."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -53,7 +57,7 @@ class KinematicResult:
 
     Attributes:
         t: Times (s), shape ``(n,)``.
-        q: Poses ``(n, 3)`` (m, m, rad; theta continuous, not wrapped).
+        pose: Poses ``(n, 3)`` (m, m, rad; theta continuous, not wrapped).
         u: Requested body velocity held over ``[t_i, t_i+1)``, shape ``(n, 3)``; last row is the
             command at the final pose.
         error: Velocity error drawn for the same interval ``(n, 3)`` (body frame, SI).
@@ -70,7 +74,7 @@ class KinematicResult:
     """
 
     t: np.ndarray
-    q: np.ndarray
+    pose: np.ndarray
     u: np.ndarray
     error: np.ndarray
     direction: np.ndarray
@@ -130,7 +134,8 @@ def simulate(
         world: The sphere world (for clearance).
         nav: The navigation function (for the goal).
         controller: A :class:`~controllers.laws.FavouredController` or
-            :class:`~controllers.laws.WholeSpaceController` (anything with ``commands``).
+            :class:`~controllers.laws.WholeSpaceController` (any :class:`Controller`); the
+            favoured axis of the previous sample is passed as ``previous`` (hysteresis).
         error_model: An :class:`ErrorModel`, a deterministic callable ``e(u)``, or None (no error).
         q0: Start pose ``(3,)`` (m, m, rad).
         dt: Control period (s).
@@ -151,7 +156,7 @@ def simulate(
     n = steps
     collided = False
     for i in range(steps + 1):
-        cmd, j = controller.commands(q[i : i + 1])
+        cmd, j = controller.commands(q[i : i + 1], direction[i - 1 : i] if i else None)
         u[i], direction[i] = cmd[0], j[0]
         if world.clearance(q[i, :2]) <= 0:
             collided, n = True, i
@@ -164,10 +169,10 @@ def simulate(
     t = np.arange(n + 1) * dt
     dist = np.linalg.norm(q[sl, :2] - nav.goal[:2], axis=1)
     clear = np.asarray(world.clearance(q[sl, :2]))
-    hit = np.flatnonzero(dist <= REACH_DISTANCE_M)
+    hit = np.flatnonzero(dist <= REACH_DISTANCE)
     return KinematicResult(
         t=t,
-        q=q[sl],
+        pose=q[sl],
         u=u[sl],
         error=e[sl],
         direction=direction[sl],
@@ -214,7 +219,7 @@ def simulate_batch(
     dt: float = 0.01,
     t_end: float = 20.0,
     seed: int | None = 0,
-    tol_distance: float = REACH_DISTANCE_M,
+    tol_distance: float = REACH_DISTANCE,
     tol_heading: float = 1e-2,
 ) -> BatchResult:
     """Simulate all starts ``q0`` of shape ``(n, 3)`` together, as :func:`simulate` does one.
@@ -230,6 +235,7 @@ def simulate_batch(
     t_goal = np.full(n, np.nan)
     min_clear = np.full(n, np.inf)
     t = 0.0
+    previous = None
     for i in range(steps + 1):
         t = i * dt
         clear = world.clearance(q[:, :2])
@@ -241,7 +247,7 @@ def simulate_batch(
         t_goal = np.where(np.isnan(t_goal) & near, t, t_goal)
         if i == steps or np.all(near | collided):
             break
-        u, _ = controller.commands(q)
+        u, previous = controller.commands(q, previous)
         e = err.sample(u, rng)
         moved = se2_step(q, u + e, dt)
         q = np.where(collided[:, None], q, moved)

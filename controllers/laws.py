@@ -5,11 +5,27 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Protocol
 
 import numpy as np
 
+from controllers.errors import ScenarioError
 from controllers.navigation import NavigationFunction
-from controllers.world import ScenarioError
+
+
+class Controller(Protocol):
+    """The one interface every law offers to every simulator (kinematic or physics).
+
+    ``commands(q, previous)`` maps poses ``(n, 3)`` (m, m, rad) to requested body velocities
+    ``(n, 3)`` (m/s, m/s, rad/s) and the favoured axis of each ``(n,)`` (0 x, 1 y, 2 theta, -1
+    whole space). ``previous`` is the axis returned at the previous control instant (None or -1
+    at the first); a law without hysteresis ignores it.
+    """
+
+    def commands(self, q: np.ndarray, previous: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """Body velocities ``(n, 3)`` and favoured axes ``(n,)`` for poses ``(n, 3)``."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -61,16 +77,34 @@ def body_gradient(
 
     ``V`` is phi, or ``-log(1 - phi)`` with ``Shaping.LOG`` (0 outside the free set).
     """
+    grad = nav.gradient(q)
     if Shaping(shaping) is Shaping.LOG:
-        grad = nav.gradient(q)
-        one_minus = -np.expm1(nav.log_value(q))
-        ok = np.broadcast_to((one_minus > 0)[:, None], grad.shape)
-        grad = np.divide(grad, one_minus[:, None], out=np.zeros_like(grad), where=ok)
-    else:
-        grad = nav.gradient(q)
-    c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
+        grad = log_shaped(grad, nav.log_value(q))
+    return to_body_frame(grad, q[..., 2])
+
+
+def log_shaped(grad: np.ndarray, log_phi: np.ndarray) -> np.ndarray:
+    """Gradient of ``-log(1 - phi)`` from ``grad phi`` and ``log phi``: ``grad phi / (1 - phi)``.
+
+    Args:
+        grad: Gradients of phi, shape ``(n, ..., 3)``.
+        log_phi: Log of phi at the same configurations, shape ``(n,)`` (one value per row).
+
+    Returns:
+        The shaped gradient, shaped like ``grad``; 0 where phi rounds to 1 (outside the free set).
+    """
+    one_minus = -np.expm1(log_phi)
+    one_minus = one_minus.reshape(one_minus.shape + (1,) * (grad.ndim - one_minus.ndim))
+    ok = np.broadcast_to(one_minus > 0, grad.shape)
+    return np.divide(grad, one_minus, out=np.zeros_like(grad), where=ok)
+
+
+def to_body_frame(grad: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """``R(theta)^T grad`` for world-frame gradients ``(..., 3)`` and headings ``(...)`` (rad)."""
+    c, s = np.cos(theta), np.sin(theta)
     return np.stack(
-        [c * grad[:, 0] + s * grad[:, 1], -s * grad[:, 0] + c * grad[:, 1], grad[:, 2]], axis=1
+        [c * grad[..., 0] + s * grad[..., 1], -s * grad[..., 0] + c * grad[..., 1], grad[..., 2]],
+        axis=-1,
     )
 
 
@@ -110,6 +144,77 @@ def a_for_period(
     return float(rates.max() * dt / target)
 
 
+def check_hysteresis(hysteresis: float) -> float:
+    """Validate a hysteresis factor h (>= 1) and return it as a float.
+
+    Raises:
+        ScenarioError: h is not a finite number >= 1.
+    """
+    if not (np.isfinite(hysteresis) and hysteresis >= 1.0):
+        raise ScenarioError(f"hysteresis must be >= 1, got {hysteresis}")
+    return float(hysteresis)
+
+
+def favoured_law(
+    g: np.ndarray,
+    u_max: np.ndarray,
+    a_vec: np.ndarray,
+    *,
+    rate: bool = True,
+    hysteresis: float | np.ndarray = 1.0,
+    previous: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (5) on body-frame gradients: one axis per row, ``u_j = -u_j^max g_j / (a_j + |g_j|)``.
+
+    The one implementation of the favoured law, shared by :class:`FavouredController` and the
+    multi-robot controller (where each row is one robot in one configuration).
+
+    Args:
+        g: Body-frame gradients ``(n, 3)`` (1/m, 1/m, 1/rad).
+        u_max: Drive limits ``(3,)`` or one row per gradient ``(n, 3)`` (m/s, m/s, rad/s).
+        a_vec: Per-axis saturation constants ``(3,)`` or ``(n, 3)`` (1/m, 1/m, 1/rad).
+        rate: Score axes by ``|g_i| u_i^max`` (:attr:`Argmax.RATE`) or by ``|g_i|`` (``PAPER``).
+        hysteresis: h >= 1, a scalar or one per row ``(n,)``: the previous axis's score is
+            multiplied by h before the argmax.
+        previous: Axes chosen last time ``(n,)`` (-1: no preference), or None.
+
+    Returns:
+        Body velocities ``(n, 3)`` with one non-zero entry per row, and the axes ``(n,)``.
+    """
+    n = len(g)
+    u_max = np.broadcast_to(u_max, g.shape)
+    a_vec = np.broadcast_to(a_vec, g.shape)
+    score = np.abs(g) * (u_max if rate else 1.0)
+    h = np.broadcast_to(np.asarray(hysteresis, dtype=float), (n,))
+    if previous is not None and np.any(h > 1.0):
+        prev = np.broadcast_to(np.asarray(previous, dtype=int), (n,))
+        rows = np.flatnonzero(prev >= 0)
+        score[rows, prev[rows]] *= h[rows]
+    j = np.argmax(score, axis=1)
+    rows = np.arange(n)
+    gj = g[rows, j]
+    u = np.zeros_like(g)
+    u[rows, j] = -u_max[rows, j] * gj / (a_vec[rows, j] + np.abs(gj))
+    return u, j
+
+
+def whole_space_law(g: np.ndarray, gain: np.ndarray, u_max: np.ndarray) -> np.ndarray:
+    """The baseline ``u = -G g``, each row scaled down uniformly to the limits.
+
+    Args:
+        g: Body-frame gradients ``(n, 3)``.
+        gain: ``G``, ``(3,)`` or ``(n, 3)`` (m^2/s, m^2/s, rad^2/s).
+        u_max: Drive limits ``(3,)`` or ``(n, 3)`` (m/s, m/s, rad/s).
+
+    Returns:
+        Body velocities ``(n, 3)``, each row multiplied by ``min(1, min_i u_i^max / |u_i|)``.
+    """
+    u = -gain * g
+    over = np.max(np.abs(u) / u_max, axis=1)  # > 1 where a limit is exceeded
+    u /= np.maximum(1.0, over)[:, None]
+    return u
+
+
 @dataclass(frozen=True)
 class FavouredController:
     """Proposition 1: move along one body axis at a time, the one chosen by ``argmax``.
@@ -144,8 +249,7 @@ class FavouredController:
         object.__setattr__(self, "u_max", _check_limits(self.u_max, self.a))
         object.__setattr__(self, "argmax", Argmax(self.argmax))
         object.__setattr__(self, "shaping", Shaping(self.shaping))
-        if not (np.isfinite(self.hysteresis) and self.hysteresis >= 1.0):
-            raise ScenarioError(f"hysteresis must be >= 1, got {self.hysteresis}")
+        check_hysteresis(self.hysteresis)
 
     @property
     def a_vec(self) -> np.ndarray:
@@ -165,17 +269,14 @@ class FavouredController:
         """
         q = np.atleast_2d(np.asarray(q, dtype=float))
         g = body_gradient(self.nav, q, self.shaping)
-        score = np.abs(g) * (self.u_max if self.argmax is Argmax.RATE else 1.0)
-        if previous is not None and self.hysteresis > 1.0:
-            prev = np.broadcast_to(np.asarray(previous, dtype=int), (len(q),))
-            rows = np.flatnonzero(prev >= 0)
-            score[rows, prev[rows]] *= self.hysteresis
-        j = np.argmax(score, axis=1)
-        rows = np.arange(len(q))
-        gj = g[rows, j]
-        u = np.zeros_like(g)
-        u[rows, j] = -self.u_max[j] * gj / (self.a_vec[j] + np.abs(gj))
-        return u, j
+        return favoured_law(
+            g,
+            self.u_max,
+            self.a_vec,
+            rate=self.argmax is Argmax.RATE,
+            hysteresis=self.hysteresis,
+            previous=previous,
+        )
 
     def __call__(self, q: np.ndarray) -> Command:
         """The command for one pose ``(3,)`` (m, m, rad)."""
@@ -217,12 +318,14 @@ class WholeSpaceController:
         """Linear decay rates ``lambda_i`` (1/s) of each axis near the goal, shape ``(3,)``."""
         return self.gain * self.nav.goal_hessian()
 
-    def commands(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Vectorised law for poses ``(n, 3)``: velocities ``(n, 3)`` and ``-1`` axes ``(n,)``."""
+    def commands(self, q: np.ndarray, previous: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """Vectorised law for poses ``(n, 3)``: velocities ``(n, 3)`` and ``-1`` axes ``(n,)``.
+
+        ``previous`` is accepted for the :class:`Controller` interface and not used.
+        """
         q = np.atleast_2d(np.asarray(q, dtype=float))
-        u = -self.gain * body_gradient(self.nav, q, self.shaping)
-        over = np.max(np.abs(u) / self.u_max, axis=1)  # > 1 where a limit is exceeded
-        u /= np.maximum(1.0, over)[:, None]
+        u = whole_space_law(body_gradient(self.nav, q, self.shaping), self.gain, self.u_max)
         return u, np.full(len(q), -1)
 
     def __call__(self, q: np.ndarray) -> Command:

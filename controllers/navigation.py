@@ -8,12 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize
 
-from controllers.world import ScenarioError, SphereWorld
-
-
-def wrap_angle(a: np.ndarray | float) -> np.ndarray:
-    """Wrap angles (rad) to ``[-pi, pi)``."""
-    return (np.asarray(a, dtype=float) + math.pi) % (2 * math.pi) - math.pi
+from controllers.errors import ScenarioError
+from controllers.world import SphereWorld
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from controllers.world import ScenarioError
+from controllers.errors import ScenarioError
 
 
 @runtime_checkable

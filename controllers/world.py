@@ -6,10 +6,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-
-class ScenarioError(ValueError):
-    """A world or scenario that cannot be used; the message is one line naming the element."""
+from controllers.errors import ScenarioError
 
 
 @dataclass(frozen=True)
@@ -23,6 +22,74 @@ class Disc:
 
     center: tuple[float, float]
     radius: float
+
+
+MAX_OBSTACLES = 2000
+"""Most obstacles a world may have.
+
+Every evaluation of the navigation function and of the clearance costs one term per obstacle, and
+the MuJoCo scene has one body per obstacle; at this count a world loads and validates in well
+under a second (README, "Refusals and exit statuses").
+"""
+
+_DENSE = 64  # candidate pairs per obstacle above which the plain blockwise scan is used
+
+
+def _first_overlaps(centers: np.ndarray, radii: np.ndarray, robot_radius: float) -> np.ndarray:
+    """For each obstacle i, the smallest j < i whose inflated disc meets i's, else -1.
+
+    Candidate pairs come from a KD-tree (centres closer than twice the largest inflated radius);
+    each is then tested exactly as ``|c_i - c_j| <= r_i + r_j + 2 r_robot``. In a valid world
+    each obstacle has a few candidates, so the check is O(m log m); where the candidates are many
+    (a world that heavily overlaps) the pairs are scanned in blocks of rows with numpy, stopping
+    at the first block with an overlap.
+
+    Args:
+        centers: Finite obstacle centres ``(m, 2)``, m.
+        radii: Finite physical obstacle radii ``(m,)``, m.
+        robot_radius: The robot disc's radius, m (each disc is inflated by it).
+
+    Returns:
+        ``(m,)`` ints.
+    """
+    m = len(centers)
+    out = np.full(m, -1, dtype=int)
+    if m < 2:
+        return out
+    reach = 2 * float(radii.max()) + 2 * robot_radius
+    if reach < 0:
+        return out
+    reach = reach * (1 + 1e-9) + 1e-300  # the tree's rounding must not drop a touching pair
+    tree = cKDTree(centers)
+    if tree.count_neighbors(tree, reach) > _DENSE * m:
+        return _first_overlaps_dense(centers, radii, robot_radius)
+    pairs = tree.query_pairs(reach, output_type="ndarray")  # (k, 2), i < j
+    if len(pairs) == 0:
+        return out
+    lo, hi = pairs.min(axis=1), pairs.max(axis=1)
+    d = centers[hi] - centers[lo]
+    hit = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2) <= radii[hi] + radii[lo] + 2 * robot_radius
+    first = np.full(m, m, dtype=int)
+    np.minimum.at(first, hi[hit], lo[hit])
+    return np.where(first < m, first, -1)
+
+
+def _first_overlaps_dense(centers: np.ndarray, radii: np.ndarray, robot_radius: float,
+                          block: int = 512) -> np.ndarray:
+    """:func:`_first_overlaps` by blocks of rows (j < i), up to the first block with a hit."""
+    m = len(centers)
+    out = np.full(m, -1, dtype=int)
+    x, y = centers[:, 0], centers[:, 1]
+    for a in range(0, m, block):
+        b = min(a + block, m)
+        dx, dy = x[a:b, None] - x[None, :b], y[a:b, None] - y[None, :b]
+        gap = np.sqrt(dx**2 + dy**2)
+        hit = gap <= radii[a:b, None] + radii[None, :b] + 2 * robot_radius
+        hit &= np.tri(b - a, b, a - 1, dtype=bool)  # only j < i
+        if hit.any():
+            out[a:b] = np.where(hit.any(axis=1), np.argmax(hit, axis=1), -1)
+            break  # the first failing obstacle is in this block; validation stops there
+    return out
 
 
 def _finite(values: object, what: str) -> None:
@@ -63,10 +130,20 @@ class SphereWorld:
                 f"robot.radius {self.robot_radius} m leaves no room in workspace.radius "
                 f"{self.workspace.radius} m"
             )
+        if len(self.obstacles) > MAX_OBSTACLES:
+            raise ScenarioError(
+                f"{len(self.obstacles)} obstacles are more than the {MAX_OBSTACLES} a world may "
+                f"have (the navigation function and the MuJoCo scene grow with their number)"
+            )
         c0 = np.asarray(self.workspace.center, dtype=float)
         for i, ob in enumerate(self.obstacles):
             _finite(ob.center, f"obstacles[{i}].center")
             _finite([ob.radius], f"obstacles[{i}].radius")
+            if np.shape(ob.center) != (2,):
+                raise ScenarioError(f"obstacles[{i}].center must be (x, y), got {ob.center!r}")
+        partner = _first_overlaps(self.centers, self.inflated_radii - self.robot_radius,
+                                  self.robot_radius)
+        for i, ob in enumerate(self.obstacles):
             if ob.radius <= 0:
                 raise ScenarioError(f"obstacles[{i}].radius must be > 0 m, got {ob.radius}")
             ci = np.asarray(ob.center, dtype=float)
@@ -77,15 +154,15 @@ class SphereWorld:
                     f"the robot radius {self.robot_radius} m touches the shrunk workspace "
                     f"boundary; move it inwards or make it smaller"
                 )
-            for j in range(i):
+            j = int(partner[i])
+            if j >= 0:
                 other = self.obstacles[j]
                 gap = float(np.linalg.norm(ci - np.asarray(other.center, dtype=float)))
-                if gap <= ob.radius + other.radius + 2 * self.robot_radius:
-                    raise ScenarioError(
-                        f"obstacles[{i}] and obstacles[{j}] overlap once inflated by the robot "
-                        f"radius {self.robot_radius} m (centres {gap:.6g} m apart, need > "
-                        f"{ob.radius + other.radius + 2 * self.robot_radius:.6g} m)"
-                    )
+                raise ScenarioError(
+                    f"obstacles[{i}] and obstacles[{j}] overlap once inflated by the robot "
+                    f"radius {self.robot_radius} m (centres {gap:.6g} m apart, need > "
+                    f"{ob.radius + other.radius + 2 * self.robot_radius:.6g} m)"
+                )
 
     @property
     def free_radius(self) -> float:

@@ -2,28 +2,52 @@
 
 Each subcommand lives in its own module under :mod:`stickslip_mj.commands` and exposes
 ``register(subparsers)``, which adds its parser and sets ``func`` to a callable taking the parsed
-arguments and returning an exit code. Errors a user can fix are raised as :class:`UserError` and
-printed as one line, with a non-zero exit and no traceback.
+arguments and returning an exit code. Errors a user can fix are raised as :class:`UserError` (or
+the controllers' :class:`~controllers.ScenarioError`) and printed as one line, with a non-zero
+exit and no traceback.
+
+Exit statuses: 0 success; 2 bad input (usage, a refused value or file); 3 the simulation failed
+(a MuJoCo warning, a diverged state, a non-finite result); 130 interrupted (SIGINT, Ctrl-C);
+143 terminated (SIGTERM). SIGTERM raises :class:`Terminated` in the main thread, so that a
+command's outputs are cleaned up as they are on Ctrl-C (:mod:`stickslip_mj.outputs`).
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
+import contextlib
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
 
+from controllers import ScenarioError
+from stickslip_mj.commands import calibrate, demo, drive, errormap, navigate, render
 from stickslip_mj.errors import SimulationError, UserError
 
 # Subcommand modules, in the order `stickslip --help` lists them.
-COMMANDS = (
-    "drive",
-    "navigate",
-    "calibrate",
-    "errormap",
-    "render",
-    "demo",
-)
+COMMANDS = (drive, navigate, calibrate, errormap, render, demo)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread so that cleanup runs as it does for Ctrl-C."""
+
+
+def _terminate(signum, frame):  # noqa: ARG001 - signal handler API
+    raise Terminated()
+
+
+@contextlib.contextmanager
+def _sigterm_raises() -> Iterator[None]:
+    """Turn SIGTERM into :class:`Terminated` while a command runs (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -41,32 +65,46 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"stickslip_mj.commands.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"stickslip_mj.commands.{name}":
-                continue  # not built yet in this checkout
-            raise
+    for module in COMMANDS:
         module.register(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``stickslip`` console script."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except UserError as exc:
-        print(f"stickslip {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except SimulationError as exc:
-        print(f"stickslip {args.command}: simulation failed: {exc}", file=sys.stderr)
-        return 3
-    except KeyboardInterrupt:
-        print(f"stickslip {args.command}: interrupted", file=sys.stderr)
-        return 130
+    """Entry point of the ``stickslip`` console script; returns the exit status."""
+    with _sigterm_raises():
+        try:
+            parser = build_parser()
+            args = parser.parse_args(argv)
+        except KeyboardInterrupt as exc:
+            return _interrupted("stickslip", exc)
+        try:
+            return int(args.func(args) or 0)
+        except (UserError, ScenarioError) as exc:
+            print(f"stickslip {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+            return 2
+        except MemoryError:
+            print(f"stickslip {args.command}: error: out of memory; ask for a shorter run, a "
+                  f"smaller grid or fewer samples", file=sys.stderr)
+            return 2
+        except SimulationError as exc:
+            print(f"stickslip {args.command}: simulation failed: {_one_line(exc)}",
+                  file=sys.stderr)
+            return 3
+        except KeyboardInterrupt as exc:
+            return _interrupted(f"stickslip {args.command}", exc)
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
+
+
+def _interrupted(prog: str, exc: KeyboardInterrupt) -> int:
+    if isinstance(exc, Terminated):
+        print(f"{prog}: terminated", file=sys.stderr)
+        return 143
+    print(f"{prog}: interrupted", file=sys.stderr)
+    return 130
 
 
 if __name__ == "__main__":

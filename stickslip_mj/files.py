@@ -1,16 +1,38 @@
-"""Atomic file output: write under a temporary name in the target folder, then rename.
+"""Versioned ``.npz`` data files: atomic writing, one validating reader, the shipped-map lookup.
 
-A reader (or a crash) never sees a half-written file: the target either keeps its old content
-or gets the complete new one.
+Every data file the package writes (a trajectory, an inverse map, an error map) is one compressed
+``.npz``: named numeric arrays plus an entry ``header`` holding a JSON object that starts with
+``format`` and ``version``. :func:`write_npz` writes one atomically (through :func:`atomic_path`:
+a reader, or a crash, never sees a half-written file: the target either keeps its old content or
+gets the complete new one). :func:`read_npz` opens one without ever unpickling and turns every
+kind of corruption into a one-line :class:`~stickslip_mj.errors.UserError` naming the file;
+:class:`stickslip_mj.fields.Schema` then checks every field a file type declares.
+
+:func:`shipped` says where a shipped data file lives and :func:`check_provenance` whether a map
+was made on the model in use.
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import json
 import os
 import pathlib
 import tempfile
-from collections.abc import Iterator
+import zipfile
+import zlib
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from stickslip_mj.errors import UserError
+from stickslip_mj.resources import DATA_DIR
+
+if TYPE_CHECKING:
+    from stickslip_mj.physics.model import BuiltModel
 
 
 @contextlib.contextmanager
@@ -30,3 +52,201 @@ def atomic_path(path: str | os.PathLike) -> Iterator[str]:
     except BaseException:
         pathlib.Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def atomic_savez(path: str | os.PathLike, arrays: Mapping[str, np.ndarray]) -> pathlib.Path:
+    """``np.savez_compressed`` to a temporary file beside ``path``, then rename onto it.
+
+    Args:
+        path: the ``.npz`` file to write.
+        arrays: entry name -> array.
+
+    Returns:
+        ``path``.
+    """
+    path = pathlib.Path(path)
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        np.savez_compressed(f, **arrays)
+    return path
+
+
+HEADER = "header"  # the entry that holds the JSON header
+
+
+def write_npz(path: str | os.PathLike, format: str, version: int, header: Mapping[str, Any],
+              arrays: Mapping[str, np.ndarray]) -> pathlib.Path:
+    """Write a versioned data file atomically: compressed arrays plus a JSON header.
+
+    The header is stored as ``{"format": format, "version": version, **header}`` in the entry
+    ``header``; nothing is pickled.
+
+    Args:
+        path: the ``.npz`` file to write.
+        format: the file type, e.g. ``"stickslip_mj.trajectory"``.
+        version: the layout version the reader checks.
+        header: JSON-serialisable fields (``format``/``version`` in it must agree).
+        arrays: entry name -> numeric array.
+
+    Returns:
+        ``path``.
+
+    Raises:
+        ValueError: an array called ``header``, an object array, or a ``format``/``version`` in
+            ``header`` that disagrees.
+    """
+    head: dict[str, Any] = {"format": format, "version": version}
+    for key, value in head.items():
+        if key in header and header[key] != value:
+            raise ValueError(f"header {key} {header[key]!r} disagrees with {value!r}")
+    head.update((k, v) for k, v in header.items() if k not in head)
+    out = {}
+    for key, value in arrays.items():
+        a = np.asarray(value)
+        if key == HEADER or a.dtype.hasobject:
+            raise ValueError(f"entry {key!r}: a data file holds numeric arrays besides its "
+                             f"{HEADER!r}, never Python objects")
+        out[key] = a
+    out[HEADER] = np.array(json.dumps(head))
+    return atomic_savez(path, out)
+
+
+@dataclass(frozen=True)
+class NpzData:
+    """What :func:`read_npz` found in a data file.
+
+    Attributes:
+        path: the file.
+        header: the JSON header, ``format`` and ``version`` included.
+        arrays: every other entry, name -> array.
+    """
+
+    path: pathlib.Path
+    header: dict
+    arrays: dict[str, np.ndarray]
+
+
+def read_npz(path: str | os.PathLike, *, what: str, format: str, version: int,
+             hint: str | None = None) -> NpzData:
+    """Open a versioned data file and check its format and version (never unpickling).
+
+    Args:
+        path: the ``.npz`` file.
+        what: the file type in messages, e.g. ``"inverse map"``.
+        format: the expected ``format``.
+        version: the expected ``version``.
+        hint: how to make the file, appended to the messages for a missing file or another
+            version.
+
+    Returns:
+        Header and arrays.
+
+    Raises:
+        UserError: one line naming the file and what is wrong: missing, not an ``.npz`` (zip)
+            archive, truncated or damaged, no or an unreadable header, another format or version,
+            an entry that is not a numeric array or holds pickled objects.
+    """
+    path = pathlib.Path(path)
+    tail = f"; {hint}" if hint else ""
+    if not path.is_file():
+        raise UserError(f"{what} {path} does not exist{tail}")
+    corrupt = f"{what} {path} is corrupt"
+    if not zipfile.is_zipfile(path):
+        raise UserError(f"{corrupt}: it is not a complete .npz (zip) archive")
+    entries: dict[str, Any] = {}
+    try:
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
+            for key in z.files:
+                try:
+                    entries[key] = z[key]
+                except ValueError as exc:
+                    if "allow_pickle" not in str(exc):
+                        raise
+                    raise UserError(f"{what} {path}: entry {key!r} holds pickled Python objects, "
+                                    f"which are never loaded; a data file holds numeric "
+                                    f"arrays only") from None
+    except UserError:
+        raise
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        reason = " ".join(str(exc).split()) or "unreadable"
+        raise UserError(f"{corrupt}: {type(exc).__name__}: {reason}") from None
+    raw = entries.pop(HEADER, None)
+    if raw is None:
+        raise UserError(f"{corrupt}: it has no {HEADER!r} entry")
+    if not (isinstance(raw, np.ndarray) and raw.shape == () and raw.dtype.kind == "U"):
+        raise UserError(f"{corrupt}: its {HEADER!r} entry is not one text string")
+    try:
+        header = json.loads(str(raw))
+    except json.JSONDecodeError as exc:
+        raise UserError(f"{corrupt}: its header is not valid JSON ({exc.msg} at character "
+                        f"{exc.pos})") from None
+    if not isinstance(header, dict):
+        raise UserError(f"{corrupt}: its header is not a JSON object")
+    if header.get("format") != format:
+        raise UserError(f"{path} is not a stickslip_mj {what}: its format is "
+                        f"{header.get('format')!r}, expected {format!r}")
+    got = header.get("version")
+    if type(got) is not int or got != version:
+        raise UserError(f"{what} {path} has format version {got!r}; this build reads "
+                        f"{version}{tail}")
+    for key, value in entries.items():
+        if not isinstance(value, np.ndarray):
+            raise UserError(f"{corrupt}: entry {key!r} is not a numpy array")
+    return NpzData(path, header, entries)
+
+
+_SHIPPED = {"map": "map_{preset}.npz", "errormap": "errormap_{preset}_{plane}.npz"}
+
+
+def shipped(kind: str, preset: str, plane: str | None = None) -> pathlib.Path:
+    """Where a shipped data file lives, in ``stickslip_mj.resources.DATA_DIR`` (it may not exist).
+
+    Args:
+        kind: ``"map"`` (the inverse map of a preset) or ``"errormap"`` (an error map).
+        preset: the preset's name.
+        plane: the error map's plane (``"xy"``, ``"x-theta"``, ``"y-theta"``); only for
+            ``"errormap"``.
+
+    Returns:
+        The path.
+
+    Raises:
+        ValueError: an unknown kind, or a plane given for a map or missing for an error map.
+    """
+    if kind not in _SHIPPED:
+        raise ValueError(f"unknown shipped kind {kind!r}; known: {', '.join(_SHIPPED)}")
+    if (plane is None) != (kind == "map"):
+        raise ValueError(f"a shipped {kind} {'takes no' if kind == 'map' else 'needs a'} plane")
+    return DATA_DIR / _SHIPPED[kind].format(preset=preset, plane=plane)
+
+
+def check_provenance(provenance: Mapping[str, Any], built: BuiltModel, *, what: str,
+                     path: str | os.PathLike, made: str, fix: str) -> None:
+    """Refuse a map that was not made on ``built``: preset and seed, model files, numerics.
+
+    The numerical settings are compared where the file records them (error maps written before
+    they did carry none; they were measured on their preset's defaults).
+
+    Args:
+        provenance: the map's recorded provenance (``preset``, ``seed``, ``model_hash``,
+            ``numerics``).
+        built: the model in use.
+        what: the file type in messages, e.g. ``"inverse map"``.
+        path: the file.
+        made: the verb for how it was made, e.g. ``"calibrated"``.
+        fix: how to remake it, e.g. ``"regenerate it with `stickslip calibrate ...`"``.
+
+    Raises:
+        UserError: one line naming what differs, and the fix.
+    """
+    p = built.preset
+    if provenance.get("preset") != p.name or provenance.get("seed") != p.seed:
+        raise UserError(f"{what} {path} was {made} for preset {provenance.get('preset')!r} "
+                        f"(seed {provenance.get('seed')!r}), not {p.name!r} (seed {p.seed!r}); "
+                        f"use that preset's map or {fix}")
+    if provenance.get("model_hash") != built.model_hash:
+        raise UserError(f"{what} {path} was {made} on model files "
+                        f"{str(provenance.get('model_hash'))[:12]}, these are "
+                        f"{built.model_hash[:12]}; {fix}")
+    if "numerics" in provenance and provenance["numerics"] != dataclasses.asdict(p.numerics):
+        raise UserError(f"{what} {path} was {made} with other numerical settings "
+                        f"({provenance['numerics']!r}); {fix}")

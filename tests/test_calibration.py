@@ -8,7 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from stickslip_mj.errors import UserError
-from stickslip_mj.maps.calibration import HALF_DIRECTIONS, InverseMap, measure, shipped_path
+from stickslip_mj.files import shipped
+from stickslip_mj.maps.calibration import HALF_DIRECTIONS, InverseMap
+from stickslip_mj.maps.measure import measure
 from stickslip_mj.physics.drive import AXIS_ORDER, Mode
 from stickslip_mj.physics.model import build_model
 
@@ -130,7 +132,7 @@ def test_save_load_round_trip(tmp_path, built, inv):
 
 
 def test_load_refuses_foreign_and_broken_files(tmp_path, built):
-    path = shipped_path(PRESET)
+    path = shipped("map", PRESET)
     with pytest.raises(UserError, match="calibrated on model files"):
         InverseMap.load(path, dataclasses.replace(built, model_hash="0" * 64))
     with pytest.raises(UserError, match="for preset 'as-built'"):
@@ -162,16 +164,3 @@ def test_cli_bad_input_is_one_line(tmp_path):
         r = _cli(*args)
         assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
     assert not list(tmp_path.iterdir())
-
-
-
-def test_batching_does_not_change_results(built, inv, monkeypatch):
-    # Runs are independent: measuring in batches of one gives bit-identical velocities.
-    import stickslip_mj.maps.calibration as calmod
-
-    t = calmod.Timing(soft_start=0.002, settle=0.0, window=0.004)
-    cmds = [inv.commands(np.array([0.01, 0, 0])), inv.commands(np.array([0, -0.02, 0.5]))]
-    together = measure(built, cmds, timing=t, nthread=2)
-    monkeypatch.setattr(calmod, "BATCH", 1)
-    apart = measure(built, cmds, timing=t, nthread=2)
-    np.testing.assert_array_equal(together.velocity, apart.velocity)

@@ -10,8 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from controllers import ScenarioError, load_scenario, scenario_from_dict
+from controllers import ScenarioError
 from stickslip_mj.closed_loop import camera as C
+from stickslip_mj.closed_loop.scenario import load_scenario, scenario_from_dict
 from stickslip_mj.physics.trajectory import quat_from_yaw
 from stickslip_mj.viz.render import EGLUnavailableError
 

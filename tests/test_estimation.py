@@ -10,22 +10,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from controllers import (
-    EstimatorSettings,
-    ScenarioError,
-    load_scenario,
-    scenario_from_dict,
-    se2_step,
-)
+from controllers import ScenarioError, se2_step, wrap_angle
 from stickslip_mj.closed_loop.camera import AnalyticCamera
 from stickslip_mj.closed_loop.estimation import (
+    FrictionLimitedPrediction,
     PoseKalmanFilter,
     make_estimator,
-    se2_increment,
     steady_state_ratio,
     stop_reached,
-    wrap,
 )
+from stickslip_mj.closed_loop.scenario import EstimatorSettings, load_scenario, scenario_from_dict
 from stickslip_mj.errors import UserError
 
 EXPERIMENT = "scenarios/paper_experiment.toml"
@@ -53,7 +47,8 @@ def synthetic_run(seed: int, n_frames: int = N_FRAMES):
     for _ in range(n_frames):
         for _ in range(PER_FRAME):
             e = SETTINGS.velocity_noise_ratio * np.abs(U) * rng.standard_normal(3)
-            q = q + se2_increment(q[2], U + e, DT) + qc * math.sqrt(DT) * rng.standard_normal(3)
+            q = se2_step(q[None], (U + e)[None], DT)[0]
+            q = q + qc * math.sqrt(DT) * rng.standard_normal(3)
             kf.predict(U, DT)
         z = cam.measure_pose(q)
         kf.update(z)
@@ -125,7 +120,7 @@ def test_covariance_stays_symmetric_positive_definite(steps, theta0):
         p = kf.cov
         np.testing.assert_array_equal(p, p.T)
         assert np.linalg.eigvalsh(p).min() > 0
-        assert -math.pi < kf.mean[2] <= math.pi
+        assert -math.pi <= kf.mean[2] < math.pi
 
 
 def test_prediction_is_the_exact_se2_step():
@@ -139,27 +134,50 @@ def test_prediction_is_the_exact_se2_step():
         ref = se2_step(ref, u[None], 0.05)
     # Same formula, different association of the sums: rounding only (positions ~1e-2 m).
     np.testing.assert_allclose(kf.mean[:2], ref[0, :2], rtol=0, atol=1e-16)
-    assert abs(wrap(kf.mean[2] - ref[0, 2])) < 1e-14
+    assert abs(wrap_angle(kf.mean[2] - ref[0, 2])) < 1e-14
 
 
 def test_theta_innovation_is_wrapped():
     kf = PoseKalmanFilter(SETTINGS, np.diag([1e-8, 1e-8, 1e-4]), q0=[0.0, 0.0, math.pi - 0.01])
     kf.update(np.array([0.0, 0.0, -math.pi + 0.01]))  # 0.02 rad away across the cut
-    # Equal prior and measurement variances: the estimate is the midpoint, pi.
-    assert abs(wrap(kf.mean[2] - math.pi)) < 1e-12
-    assert wrap(-math.pi) == math.pi and wrap(3 * math.pi) == math.pi
+    # Equal prior and measurement variances: the estimate is the midpoint, pi, kept as -pi
+    # ([-pi, pi), controllers.wrap_angle).
+    assert kf.mean[2] == pytest.approx(-math.pi, abs=1e-12)
 
 
 def test_stop_rule():
     assert stop_reached(5e-5, 1e-4) and not stop_reached(1e-4, 1e-4)  # strict: "under"
     assert not stop_reached(0.0, 0.0)  # 0: never stop
-    kf = PoseKalmanFilter(SETTINGS, np.eye(3) * 1e-8, q0=[6e-5, 8e-5, 1.0])
-    assert kf.distance_to([0.0, 0.0, 0.0]) == pytest.approx(1e-4, rel=1e-12)
-    assert not kf.should_stop([0.0, 0.0])
-    kf2 = PoseKalmanFilter(SETTINGS, np.eye(3) * 1e-8, q0=[3e-5, 4e-5, 1.0])
-    assert kf2.should_stop([0.0, 0.0, 0.0])
-    never = PoseKalmanFilter(replace(SETTINGS, stop_distance=0.0), np.eye(3), q0=[0, 0, 0])
-    assert not never.should_stop([0.0, 0.0])
+
+
+def test_filter_starts_from_its_first_frame():
+    cam = AnalyticCamera(seed=4)
+    kf = PoseKalmanFilter(SETTINGS, cam.covariance)
+    assert not kf.ready and np.all(np.isnan(kf.mean))
+    kf.predict(U, DT)  # nothing to advance yet
+    kf.update(None)  # a dropout does not start it
+    assert not kf.ready
+    z = cam.measure_pose([0.01, -0.02, 3.0])
+    kf.update(z)
+    assert kf.ready
+    np.testing.assert_array_equal(kf.mean, z)
+    np.testing.assert_array_equal(kf.cov, cam.covariance)
+    kf.update(z)  # from now on measurements are fused: equal variances halve the covariance
+    np.testing.assert_allclose(kf.cov, cam.covariance / 2, rtol=1e-12)
+
+
+def test_friction_limited_prediction_ramps_up_and_stops_at_once():
+    kf = PoseKalmanFilter(SETTINGS, np.eye(3) * 1e-8, q0=[0.0, 0.0, 0.0])
+    flp = FrictionLimitedPrediction(kf, acceleration=1.5, leg_radius=0.01)
+    assert flp.ready
+    # From rest towards 28 mm/s on x at 1.5 m/s^2: 15 mm/s after one 10 ms period, a mean
+    # speed of 7.5 mm/s over it, so x = a dt^2 / 2 = 75 um.
+    flp.predict(np.array([0.028, 0.0, 0.0]), 0.01)
+    assert flp.mean[0] == pytest.approx(0.5 * 1.5 * 0.01**2, rel=1e-12)
+    np.testing.assert_allclose(flp.v, [0.015, 0.0, 0.0], rtol=1e-12)
+    flp.predict(np.zeros(3), 0.01)  # a stopped sawtooth stops the body at once
+    assert flp.mean[0] == pytest.approx(0.5 * 1.5 * 0.01**2, rel=1e-12)
+    np.testing.assert_array_equal(flp.v, np.zeros(3))
 
 
 def test_bad_input_is_one_line():
@@ -175,11 +193,12 @@ def test_bad_input_is_one_line():
 def test_make_estimator_from_the_experiment():
     scen = load_scenario(EXPERIMENT)
     cam = AnalyticCamera(sigma_xy=scen.camera.sigma_xy, sigma_theta=scen.camera.sigma_theta)
-    kf = make_estimator(scen.estimator, cam, scen.start)
+    kf = make_estimator(scen.estimator, cam)
     assert isinstance(kf, PoseKalmanFilter)
+    assert not kf.ready  # it starts from the first camera frame, not from the true start
     np.testing.assert_array_equal(kf.cov, cam.covariance)
     assert kf.settings.stop_distance == 1e-4
-    assert make_estimator(replace(scen.estimator, kind="none"), cam, scen.start) is None
+    assert make_estimator(replace(scen.estimator, kind="none"), cam) is None
 
 
 MINIMAL = {"workspace": {"center": [0.0, 0.0], "radius": 0.06},

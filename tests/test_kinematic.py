@@ -8,7 +8,7 @@ import pytest
 from scipy import optimize
 
 from controllers import (
-    REACH_DISTANCE_M,
+    REACH_DISTANCE,
     Disc,
     FavouredController,
     NavigationFunction,
@@ -16,7 +16,6 @@ from controllers import (
     PaperError,
     a_for_period,
     choose_k,
-    load_scenario,
     mixing,
     random_world,
     se2_step,
@@ -24,6 +23,7 @@ from controllers import (
     simulate_batch,
 )
 from controllers.world import SphereWorld
+from stickslip_mj.closed_loop.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCEN = load_scenario(ROOT / "scenarios" / "paper_sim.toml")
@@ -63,15 +63,15 @@ def run(kind, seed=0, t_end=30.0, error=None):
 
 def test_same_seed_bit_identical_other_seed_differs():
     a, b, c = run("whole-space", 3, 5.0), run("whole-space", 3, 5.0), run("whole-space", 4, 5.0)
-    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.pose, b.pose)
     np.testing.assert_array_equal(a.u, b.u)
-    assert not np.array_equal(a.q, c.q)
+    assert not np.array_equal(a.pose, c.pose)
 
 
 def test_result_shapes_and_switching():
     r = run("favoured", t_end=5.0)
     n = len(r.t)
-    assert r.q.shape == r.u.shape == r.error.shape == (n, 3) and r.direction.shape == (n,)
+    assert r.pose.shape == r.u.shape == r.error.shape == (n, 3) and r.direction.shape == (n,)
     np.testing.assert_allclose(np.diff(r.t), SCEN.controller.dt, rtol=1e-9)
     # Model (2): exactly the chosen favoured component is non-zero (or none at a critical point).
     nz = r.u != 0
@@ -90,7 +90,7 @@ def test_paper_section_iv_behaviour():
     assert fav.final_distance_m < 1e-10
     # Whole space: the mixed-direction floor keeps it dithering near the goal (Fig. 6a).
     tail = whole.distance[whole.t > 20]
-    assert tail.min() > 1e-10 and tail.max() < REACH_DISTANCE_M
+    assert tail.min() > 1e-10 and tail.max() < REACH_DISTANCE
 
 
 def test_error_model_statistics():
@@ -119,14 +119,14 @@ def test_callable_error_and_none_are_accepted():
                  q0=SCEN.start, dt=0.01, t_end=2.0)
     c = simulate(SCEN.world, NAV, SCEN.make_controller("favoured", NAV), None,
                  q0=SCEN.start, dt=0.01, t_end=2.0)
-    np.testing.assert_array_equal(a.q, b.q)
-    np.testing.assert_array_equal(a.q, c.q)
+    np.testing.assert_array_equal(a.pose, b.pose)
+    np.testing.assert_array_equal(a.pose, c.pose)
 
 
 class Straight:
     """Drives +x at 10 mm/s whatever the pose (to hit something)."""
 
-    def commands(self, q):
+    def commands(self, q, previous=None):
         u = np.zeros_like(q)
         u[:, 0] = 0.01
         return u, np.zeros(len(q), dtype=int)
@@ -166,10 +166,10 @@ def test_start_on_the_stable_manifold_ends_at_the_saddle():
     nav = NavigationFunction(world, np.array([-0.03, 0.0, 0.0]), 3.0)
     ctrl = FavouredController(nav, [0.01, 0.01, 0.5], a_for_period(nav, [0.01, 0.01, 0.5], 0.01))
     res = simulate(world, nav, ctrl, None, q0=np.array([0.035, 0.0, 0.0]), dt=0.01, t_end=30.0)
-    assert np.all(res.q[:, 1] == 0.0) and not res.collided
+    assert np.all(res.pose[:, 1] == 0.0) and not res.collided
     assert res.final_distance_m > 0.03  # still behind the obstacle
     typical = np.linalg.norm(nav.gradient(np.array([0.035, 0.02, 0.0])))
-    assert_at_saddle(nav, res.q[-1], typical)
+    assert_at_saddle(nav, res.pose[-1], typical)
 
 
 def time_bound(world, ctrl, tol):
@@ -204,7 +204,7 @@ def test_many_random_starts_converge_without_collision():
         a = a_for_period(nav, u_max, dt, target=1.0)  # no overshoot at the goal (docs)
         ctrl = FavouredController(nav, u_max, a, shaping="log")
         q0 = np.c_[world.sample_free(rng, 48, margin=1e-4), rng.uniform(-np.pi, np.pi, 48)]
-        t_end = time_bound(world, ctrl, REACH_DISTANCE_M)
+        t_end = time_bound(world, ctrl, REACH_DISTANCE)
         res = simulate_batch(world, nav, ctrl, q0=q0, dt=dt, t_end=t_end)
         assert not res.collided.any() and np.all(res.min_clearance > 0)
         total += len(q0)

@@ -15,11 +15,11 @@ from controllers import (
     Shaping,
     WholeSpaceController,
     body_gradient,
-    load_scenario,
     random_world,
     rotation,
     simulate,
 )
+from stickslip_mj.closed_loop.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCEN = load_scenario(ROOT / "scenarios" / "paper_sim.toml")
@@ -138,10 +138,10 @@ def test_proposition_1_along_simulated_model_2():
     e, c = admissible_error(rng, u_max, scaled=True)
     ctrl = FavouredController(nav, u_max, SCEN.controller.a)
     res = simulate(SCEN.world, nav, ctrl, FunctionError(e), q0=SCEN.start, dt=0.01, t_end=8.0)
-    qdot = np.einsum("nij,nj->ni", rotation(res.q[:, 2]), res.u + e(res.u))
-    vdot = np.sum(nav.gradient(res.q) * qdot, axis=1)
+    qdot = np.einsum("nij,nj->ni", rotation(res.pose[:, 2]), res.u + e(res.u))
+    vdot = np.sum(nav.gradient(res.pose) * qdot, axis=1)
     moving = np.linalg.norm(res.u, axis=1) > 0
     assert moving.sum() > 700
     assert np.all(vdot[moving] < 0)
     # And phi itself decreases sample to sample along the run (dt small enough here).
-    assert np.all(np.diff(nav.value(res.q)) <= 0)
+    assert np.all(np.diff(nav.value(res.pose)) <= 0)

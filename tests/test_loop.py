@@ -8,7 +8,7 @@ import pathlib
 import numpy as np
 import pytest
 
-from controllers import Disc, SphereWorld, load_scenario
+from controllers import Disc, SphereWorld
 from stickslip_mj.closed_loop.episodes import run_physics
 from stickslip_mj.closed_loop.loop import (
     LoopSettings,
@@ -16,6 +16,7 @@ from stickslip_mj.closed_loop.loop import (
     path_jerkiness,
     run_closed_loop,
 )
+from stickslip_mj.closed_loop.scenario import load_scenario
 from stickslip_mj.maps.calibration import InverseMap
 from stickslip_mj.physics.drive import Mode
 from stickslip_mj.physics.world_scene import build_navigation_model
@@ -29,7 +30,7 @@ class Constant:
     def __init__(self, u):
         self.u = np.asarray(u, float)
 
-    def commands(self, q):
+    def commands(self, q, previous=None):
         return np.tile(self.u, (len(q), 1)), np.full(len(q), -1)
 
 

@@ -8,15 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from controllers import (
-    Disc,
-    NavigationFunction,
-    SphereWorld,
-    check_k,
-    choose_k,
-    load_scenario,
-    random_world,
-)
+from controllers import Disc, NavigationFunction, SphereWorld, check_k, choose_k, random_world
+from stickslip_mj.closed_loop.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCEN = load_scenario(ROOT / "scenarios" / "paper_sim.toml")

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from stickslip_mj.errors import UserError
-from stickslip_mj.maps.stickslip_laws import DriveSetting, flyback_threshold, measure
+from stickslip_mj.maps.measure import Timing, measure
+from stickslip_mj.maps.stickslip_laws import DriveSetting, flyback_threshold
 from stickslip_mj.physics import reference as ref
 from stickslip_mj.physics.drive import Axis, AxisCommand, Drive, axis_weights
 from stickslip_mj.physics.params import get_preset
@@ -33,6 +34,9 @@ G = 9.81
 # +1.3% and +0.8%), and at 600 Hz and 1 kHz the mean step depends on the last bits of the state.
 # Re-measure with the benchmark when the preset's numerics or physics change.
 MUJOCO_TOLERANCE = {50.0: 0.015, 100.0: 0.010, 200.0: 0.015}
+# The timing those deviations were measured with (benchmarks/reference_check.py): 30 ms soft
+# start, 30 ms settling, 30 ms window (whole cycles at these drives, 1.5 at 50 Hz).
+MUJOCO_TIMING = Timing(soft_start=0.03, settle=0.03, window=0.03)
 
 
 def free_slider(mass: float, mu: float, force_per_volt: float = 0.0) -> ref.Lumped:
@@ -211,8 +215,9 @@ def test_mujoco_agrees_with_the_reference(nominal):
     if dt < 1e-6:
         pytest.skip(f"MuJoCo timestep {dt:g} s: the comparison would exceed its time budget")
     drives = sorted(MUJOCO_TOLERANCE)
-    res = measure(nominal, [DriveSetting.single(Axis.X, f, 150.0) for f in drives], nthread=1)
-    for f, r in zip(drives, res, strict=True):
+    res = measure(nominal, [DriveSetting.single(Axis.X, f, 150.0) for f in drives],
+                  timing=MUJOCO_TIMING, nthread=1)
+    for f, step in zip(drives, res.step_per_cycle, strict=True):
         # settle_rtol 1e-3: ten times below the tightest tolerance.
         expect = ref.simulate(NOMINAL, "x", f, 150.0, settle_rtol=1e-3).step_per_cycle
-        assert r.step_per_cycle == pytest.approx(expect, rel=MUJOCO_TOLERANCE[f]), f
+        assert step == pytest.approx(expect, rel=MUJOCO_TOLERANCE[f]), f

@@ -12,12 +12,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from stickslip_mj.maps.measure import measure
 from stickslip_mj.maps.stickslip_laws import (
     DriveSetting,
     LinearFit,
     back_slip,
     flyback_threshold,
-    measure,
     standstill_drift,
 )
 from stickslip_mj.physics.drive import Axis, AxisCommand
@@ -34,7 +34,7 @@ def x_sweep(nominal):
 
 def test_velocity_is_linear_in_frequency(x_sweep):
     fs, res = x_sweep
-    v = np.array([r.velocity_body[0] for r in res])
+    v = res.velocity[:, 0]
     # v = step * f with a step constant to STEP_SPREAD, so v/f agrees to that and the line fits.
     steps = v / np.array(fs)
     assert np.ptp(steps) / steps.mean() < STEP_SPREAD
@@ -43,14 +43,13 @@ def test_velocity_is_linear_in_frequency(x_sweep):
 
 def test_favoured_axis_moves_along_itself(x_sweep):
     _, res = x_sweep
-    for r in res:
-        ux, uy, w = r.velocity_body
+    for ux, uy, w in res.velocity:
         # Nominal robot, x drive: the x drive has no mirror symmetry that forbids turning (the
         # three legs are mirror-symmetric about x = 0, not y = 0), and on the stiff contact the
         # feet carry unequal loads as the platform rocks, so their friction moments need not
-        # cancel. Measured: the rotation, as foot arc at the 10 mm leg radius, is 2.1% of the
-        # speed at 150 Hz and 6% at 700 Hz. The bound is the paper's Fig. 4 line, 0.3 u_x;
-        # the lateral drift stays under 2% of the speed.
+        # cancel. Measured: the rotation, as foot arc at the 10 mm leg radius, is 1.9% of the
+        # speed at 150 Hz and 4.7% at 700 Hz. The bound is the paper's Fig. 4 line, 0.3 u_x;
+        # the lateral drift stays under 2% of the speed (measured: at most 0.8%).
         assert abs(uy) < 0.02 * ux
         assert abs(w) * 0.01 < 0.3 * ux
 
@@ -61,8 +60,8 @@ def test_zero_step_amplitude_threshold(nominal):
     # benchmark) the step grows monotonically with amplitude.
     a_star = flyback_threshold(nominal)
     amps = (0.8 * a_star, 30.0, 75.0, 150.0)
-    res = measure(nominal, [DriveSetting.single(Axis.X, 500.0, a) for a in amps], nthread=2)
-    steps = np.array([r.step_per_cycle for r in res])
+    steps = measure(nominal, [DriveSetting.single(Axis.X, 500.0, a) for a in amps],
+                    nthread=2).step_per_cycle
     assert abs(steps[0]) < 0.02 * steps[-1]
     assert np.all(np.diff(steps[1:]) > 0)
     assert steps[1] > 0.02 * steps[-1]
@@ -83,13 +82,13 @@ def test_back_slip_is_visible_at_low_frequency_only(nominal):
 
 
 def test_top_speed_is_bounded_by_the_stroke(nominal):
-    (r,) = measure(nominal, [DriveSetting.single(Axis.X, 1400.0, 150.0)])
+    ux = measure(nominal, [DriveSetting.single(Axis.X, 1400.0, 150.0)], nthread=1).velocity[0, 0]
     # An ideal stepper gains the free stroke (22.2 um at 150 V) per cycle: 31 mm/s at 1.4 kHz,
     # about the paper's 30 mm/s. The stiff contact's rocking costs step near the top of the
     # band (feet lift, the ramp slips), so the measured speed lies below that bound but above
     # half of it (the calibration keeps its highest monotone speeds above 13 mm/s).
     ideal = nominal.preset.robot.stroke * 1400.0
-    assert 0.5 * ideal < r.velocity_body[0] < ideal
+    assert 0.5 * ideal < ux < ideal
 
 
 def test_mixed_channels_err_more_than_favoured_ones(as_built):
@@ -98,17 +97,15 @@ def test_mixed_channels_err_more_than_favoured_ones(as_built):
          "y": {Axis.Y: AxisCommand.stepping(280, 150, 1)},
          "xy": {Axis.X: AxisCommand.stepping(400, 150, 1),
                 Axis.Y: AxisCommand.stepping(280, 150, 1)}}
-    res = dict(zip(s, measure(as_built, [DriveSetting(tuple(c.items())) for c in s.values()],
-                              nthread=2), strict=True))
     lever = np.array([1.0, 1.0, 0.01])  # theta as foot arc at the leg radius
-    vx, vy, vxy = (res[k].velocity_body * lever for k in ("x", "y", "xy"))
+    vx, vy, vxy = measure(as_built, list(s.values()), nthread=2).velocity * lever
     cross_x = np.linalg.norm(vx[1:]) / abs(vx[0])
     cross_y = np.linalg.norm(vy[[0, 2]]) / abs(vy[1])
     mixed = np.linalg.norm(vxy - (vx + vy)) / np.linalg.norm(vx + vy)
     # Favoured axes: a few % of cross-axis motion from the as-built imperfections and the
     # uneven foot loads, inside the paper's Fig. 4 bound of 0.3 |u_x|. Mixed: one axis's
     # flybacks break the other's stick phase, so superposition fails by more than either
-    # axis's cross motion (measured: 4.2% and 3.8% against 7.0%; model 0.1.0 had 3x at
+    # axis's cross motion (measured: 3.7% and 3.6% against 6.1%; model 0.1.0 had 3x at
     # 1200 + 840 Hz, where the channels also clip; there the rocking now makes the favoured
     # x err 25%, as much as the mixed drive).
     assert max(cross_x, cross_y) < 0.3

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from controllers import Disc, ScenarioError, SphereWorld, load_scenario, random_world
-from controllers.scenario import scenario_from_dict
+from controllers import Disc, ScenarioError, SphereWorld, random_world
+from stickslip_mj.closed_loop.scenario import load_scenario, scenario_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "scenarios" / "paper_sim.toml"

@@ -13,9 +13,11 @@ import mujoco
 import numpy as np
 from scipy import ndimage
 
+from controllers import SphereWorld, wrap_angle
+from stickslip_mj.closed_loop.scenario import CAMERA_KINDS, CameraSettings
 from stickslip_mj.errors import UserError
-from stickslip_mj.physics.model import CHANNELS, BuiltModel
-from stickslip_mj.physics.trajectory import Trajectory, yaw_from_quat
+from stickslip_mj.physics.model import BuiltModel
+from stickslip_mj.physics.trajectory import yaw_from_quat
 from stickslip_mj.viz.render import LED_SITES, CameraView, Renderer, check_size
 
 # Measured statistics of the rendered camera at its defaults (640 x 480 px, 16 grey levels of
@@ -29,7 +31,6 @@ MIN_BLOB_PX = 3  # smaller red components are sensor noise
 MAX_CANDIDATES = 8  # more red blobs than this: the picture is not trusted (dropout)
 FIT_TOLERANCE = 5e-4  # m, largest RMS residual of an accepted pattern fit
 LED_PLANE_OFFSET = -8e-5  # m, apparent LED centre below the lens centre (calibrated, see docs)
-KINDS = ("none", "analytic", "rendered")
 
 
 class Camera(Protocol):
@@ -39,7 +40,7 @@ class Camera(Protocol):
     covariance: np.ndarray
 
     def measure(self, qpos: np.ndarray) -> np.ndarray | None:
-        """Measured [x, y, theta] (3,) (m, m, rad, theta in (-pi, pi]) or None (dropout)."""
+        """Measured [x, y, theta] (3,) (m, m, rad, theta in [-pi, pi)) or None (dropout)."""
         ...
 
 
@@ -138,7 +139,7 @@ def fit_pattern(pattern_xy: np.ndarray, points: np.ndarray) -> PatternFit | None
     if best[0] > FIT_TOLERANCE or runner < 2 * FIT_TOLERANCE:
         return None
     pose = best[2].copy()
-    pose[2] = _wrap(pose[2])
+    pose[2] = float(wrap_angle(pose[2]))
     return PatternFit(pose, best[0], runner, tuple(int(i) for i in best[1]))
 
 
@@ -202,7 +203,7 @@ class AnalyticCamera:
     def measure_pose(self, pose: np.ndarray) -> np.ndarray:
         """Measured [x, y, theta] (3,) of a true pose (3,) (for kinematic runs)."""
         z = np.asarray(pose, float).reshape(3) + self.sigma * self._rng.standard_normal(3)
-        z[2] = _wrap(z[2])
+        z[2] = float(wrap_angle(z[2]))
         return z
 
 
@@ -237,8 +238,7 @@ class RenderedCamera:
         model = copy.deepcopy(built.model)
         model.light_castshadow[:] = 0  # a shadow map is 4096^2 px of work per frame, and unneeded
         own = dataclasses.replace(built, model=model)
-        self._renderer = Renderer(_one_sample(own, model.qpos0), view=view, width=width,
-                                  height=height, built=own)
+        self._renderer = Renderer(None, view=view, width=width, height=height, built=own)
         self.projection = self._renderer.projection
         self.view = view
         self._rng = np.random.default_rng(seed)
@@ -246,9 +246,7 @@ class RenderedCamera:
 
     def image(self, qpos: np.ndarray) -> np.ndarray:
         """The noisy picture of the robot at ``qpos`` (nq,), (height, width, 3) uint8."""
-        r = self._renderer
-        r.traj = _one_sample(r.built, np.asarray(qpos, float))
-        clean = r.render(0, trail=False)
+        clean = self._renderer.render_state(qpos)
         if self.pixel_noise > 0:
             noisy = clean + self.pixel_noise * self._rng.standard_normal(clean.shape)
             return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
@@ -280,8 +278,9 @@ class RenderedCamera:
         self.close()
 
 
-def make_camera(settings, built: BuiltModel, world) -> AnalyticCamera | RenderedCamera | None:
-    """The camera of a scenario's ``[camera]`` table (``controllers.CameraSettings``).
+def make_camera(settings: CameraSettings, built: BuiltModel, world: SphereWorld
+                ) -> AnalyticCamera | RenderedCamera | None:
+    """The camera of a scenario's ``[camera]`` table.
 
     Args:
         settings: the camera settings (kind, rate, width, height, pixel_noise, sigma_xy,
@@ -311,22 +310,4 @@ def make_camera(settings, built: BuiltModel, world) -> AnalyticCamera | Rendered
                               rate=settings.rate, pixel_noise=settings.pixel_noise,
                               seed=settings.seed, sigma_xy=settings.sigma_xy,
                               sigma_theta=settings.sigma_theta)
-    raise UserError(f"camera kind must be one of {', '.join(KINDS)}, got {kind!r}")
-
-
-def _one_sample(built: BuiltModel, qpos: np.ndarray) -> Trajectory:
-    """A one-sample Trajectory holding ``qpos`` (what render.Renderer replays)."""
-    r = built.qpos_address("root")
-    quat = qpos[r + 3:r + 7]
-    legs = [qpos[built.qpos_address(name)] for name in CHANNELS]
-    return Trajectory(t=np.zeros(1),
-                      pose=np.array([[qpos[r], qpos[r + 1], float(yaw_from_quat(quat))]]),
-                      height=np.array([qpos[r + 2]]), leg_deflection=np.array([legs], float),
-                      voltage=np.zeros((1, len(CHANNELS))), quat=np.array([quat], float),
-                      meta={})
-
-
-def _wrap(a: float) -> float:
-    """Angle wrapped to (-pi, pi]."""
-    w = math.remainder(float(a), 2 * math.pi)
-    return math.pi if w == -math.pi else w
+    raise UserError(f"camera kind must be one of {', '.join(CAMERA_KINDS)}, got {kind!r}")

@@ -14,16 +14,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers import Scenario, ScenarioError, a_for_period
+from controllers import CONTROLLERS, Controller, ScenarioError, a_for_period
 from stickslip_mj.closed_loop.loop import LoopResult, LoopSettings, Sensing, run_closed_loop
+from stickslip_mj.closed_loop.scenario import PhysicsScenario
 from stickslip_mj.errors import UserError
+from stickslip_mj.files import atomic_savez
 from stickslip_mj.maps.calibration import InverseMap
-from stickslip_mj.physics.model import build_model
-from stickslip_mj.physics.params import DEFAULT_PRESET
-from stickslip_mj.physics.trajectory import atomic_savez
+from stickslip_mj.maps.errormap import shipped_constraint
+from stickslip_mj.physics.model import BuiltModel, build_model
+from stickslip_mj.physics.params import GRAVITY
 from stickslip_mj.physics.world_scene import build_navigation_model
 
-CONTROLLERS = ("favoured", "whole-space")
 # The favoured law keeps its axis until another is this much better (controllers.laws): on the
 # physics an axis change costs a start-up transient, and with h = 1 the law chatters between x
 # and y every period where their gradient components are alike. (4) tightens to sum c < 1/h.
@@ -53,41 +54,35 @@ class PhysicsSetup:
     settings: LoopSettings
 
 
-def physics_u_max(preset: str, scenario: Scenario) -> tuple[np.ndarray, str]:
+def physics_u_max(preset: str, scenario: PhysicsScenario) -> tuple[np.ndarray, str]:
     """u_max of the favoured law from the calibration's constraint (3)-(4).
 
     Falls back to the scenario's [controller] u_max where no constraint holds on every axis.
     """
-    try:
-        from stickslip_mj.maps.errormap import shipped_constraint
-    except ImportError:
-        return np.asarray(scenario.controller.u_max, float), "scenario"
     cons = shipped_constraint(preset)
     if cons is None or not np.all(cons.ok):
         return np.asarray(scenario.controller.u_max, float), "scenario"
     return np.asarray(cons.u_max, float), "calibration"
 
 
-def setup_for(scenario: Scenario, *, preset: str | None = None,
+def setup_for(scenario: PhysicsScenario, *, preset: str | None = None,
               t_end: float | None = None) -> PhysicsSetup:
-    """The physics setup of a scenario ([physics] table when present, else defaults)."""
-    phys = getattr(scenario, "physics", None)
-    preset = preset or (phys.preset if phys is not None else DEFAULT_PRESET)
+    """The physics setup of a scenario (its [physics] table; defaults where it has none)."""
+    phys = scenario.physics
+    preset = preset or phys.preset
     u_max, source = physics_u_max(preset, scenario)
-    if phys is not None and np.any(np.isfinite(phys.u_max_cap)):
+    if np.any(np.isfinite(phys.u_max_cap)):
         u_max = np.minimum(u_max, np.asarray(phys.u_max_cap, float))
         source += " capped by [physics] u_max_cap"
-    base = LoopSettings()
-    settings = LoopSettings(
-        control_period=phys.control_period if phys is not None else base.control_period,
-        t_end=t_end if t_end is not None else (phys.t_end if phys is not None
-                                               else scenario.simulation.t_end),
-        record_every=phys.record_every if phys is not None else base.record_every)
+    settings = LoopSettings(control_period=phys.control_period,
+                            t_end=t_end if t_end is not None else phys.t_end,
+                            record_every=phys.record_every)
     return PhysicsSetup(preset, u_max, source, settings)
 
 
-def make_controllers(scenario: Scenario, kinds: Sequence[str], u_max: np.ndarray,
-                     control_period: float = LoopSettings().control_period) -> list:
+def make_controllers(scenario: PhysicsScenario, kinds: Sequence[str], u_max: np.ndarray,
+                     control_period: float = LoopSettings().control_period
+                     ) -> list[Controller]:
     """The scenario's controllers set up for the physics.
 
     With the physics u_max, an ``a`` that keeps the sampled loop monotone at the goal
@@ -108,70 +103,29 @@ def make_controllers(scenario: Scenario, kinds: Sequence[str], u_max: np.ndarray
     return out
 
 
-class FrictionLimitedPrediction:
-    """A pose filter whose prediction follows the robot's speed-up, not the command's jump.
-
-    Friction is the only horizontal force on the robot, so after a command raises the speed of
-    an axis the body reaches it at most at mu*g (1.5 m/s^2: 19 ms to 28 mm/s, two control
-    periods). A filter predicting with the commanded velocity runs ahead of the body after every
-    axis switch of the favoured law (measured: 480 um between two camera frames) and then trusts
-    that over the camera. Here each axis's predicted speed rises towards the request at most at
-    mu*g (theta: mu*g / leg radius) and falls to it at once (a stopped sawtooth leaves the feet
-    stuck, which stops the body within the 4.5 ms body-on-legs period).
-    """
-
-    def __init__(self, estimator, acceleration: float, leg_radius: float):
-        self.estimator = estimator
-        self.a_max = np.array([acceleration, acceleration, acceleration / leg_radius])
-        self.v = np.zeros(3)
-
-    def predict(self, u_body: np.ndarray, dt: float) -> None:
-        """Advance with the friction-limited velocity for ``dt`` s (mean over the step)."""
-        u = np.asarray(u_body, float)
-        up = (u * self.v >= 0) & (np.abs(u) > np.abs(self.v))  # speeding up (from rest too)
-        start = np.where(up, self.v, u)
-        end = np.where(up, np.sign(u) * np.minimum(np.abs(u), np.abs(self.v) + self.a_max * dt),
-                       u)
-        # Mean speed over the step of a ramp from `start` to `end` that then holds.
-        ramp = np.where(up & (self.a_max > 0), np.abs(end - start) / self.a_max, 0.0)
-        mean = np.where(ramp > 0, (start + end) / 2 * ramp / dt + end * (1 - ramp / dt), end)
-        self.estimator.predict(mean, dt)
-        self.v = end
-
-    def update(self, z: np.ndarray | None) -> None:
-        """Fuse a measurement (None: a dropout)."""
-        self.estimator.update(z)
-
-    @property
-    def mean(self) -> np.ndarray:
-        """The estimated pose [x, y, theta]."""
-        return self.estimator.mean
-
-
-def make_sensing(scenario: Scenario, built, seed: int) -> Sensing:
+def make_sensing(scenario: PhysicsScenario, built: BuiltModel, seed: int) -> Sensing:
     """Camera and filter from the scenario's [camera] / [estimator] tables (none if absent)."""
-    cam_cfg = getattr(scenario, "camera", None)
-    est_cfg = getattr(scenario, "estimator", None)
-    if cam_cfg is None or cam_cfg.kind == "none":
+    cam_cfg, est_cfg = scenario.camera, scenario.estimator
+    if cam_cfg.kind == "none":
         return Sensing()
     from stickslip_mj.closed_loop.camera import make_camera
-    from stickslip_mj.closed_loop.estimation import make_estimator
+    from stickslip_mj.closed_loop.estimation import FrictionLimitedPrediction, make_estimator
 
     camera = make_camera(dataclasses.replace(cam_cfg, seed=seed), built, scenario.world)
     estimator = None
-    stop = getattr(getattr(scenario, "physics", None), "stop_distance", 0.0)
-    if est_cfg is not None and est_cfg.kind != "none":
-        estimator = make_estimator(est_cfg, camera, np.asarray(scenario.start, float))
+    stop = scenario.physics.stop_distance
+    if est_cfg.kind != "none":
+        estimator = make_estimator(est_cfg, camera)  # starts from the first frame
         robot = built.preset.robot
         # Where the robot turns about is not known to the filter: any point under the platform.
         estimator.rotation_lever = robot.platform_radius
-        estimator = FrictionLimitedPrediction(estimator, robot.friction * 9.81,
+        estimator = FrictionLimitedPrediction(estimator, robot.friction * GRAVITY,
                                               robot.leg_radius)
         stop = est_cfg.stop_distance
     return Sensing(camera=camera, estimator=estimator, stop_distance=stop)
 
 
-def run_physics(scenario: Scenario, kinds: Sequence[str] = CONTROLLERS, *,
+def run_physics(scenario: PhysicsScenario, kinds: Sequence[str] = CONTROLLERS, *,
                 preset: str | None = None, t_end: float | None = None, seed: int = 0,
                 obstacle_kind: str = "disc", nthread: int = 0,
                 progress: Callable[[float], None] | None = None) -> list[LoopResult]:
@@ -205,7 +159,7 @@ def run_physics(scenario: Scenario, kinds: Sequence[str] = CONTROLLERS, *,
     return out
 
 
-def world_to_meta(scenario: Scenario) -> dict:
+def world_to_meta(scenario: PhysicsScenario) -> dict:
     """The world in the JSON form a trajectory's meta carries (read by the renderer)."""
     w = scenario.world
     return {"workspace": {"center": [float(v) for v in w.workspace.center],

@@ -21,13 +21,13 @@ from typing import Protocol
 
 import numpy as np
 
+from controllers import REACH_DISTANCE, Controller, SphereWorld
+from stickslip_mj.closed_loop.estimation import stop_reached
 from stickslip_mj.maps.calibration import InverseMap
 from stickslip_mj.physics.drive import Axis, AxisCommand, Drive, Mode
 from stickslip_mj.physics.model import BuiltModel
 from stickslip_mj.physics.sim import Recorder, Runner
 from stickslip_mj.physics.trajectory import Trajectory, to_body
-
-REACH_DISTANCE = 1e-4  # m, the paper's 100 um
 
 
 @dataclass(frozen=True)
@@ -54,10 +54,12 @@ class LoopResult:
         trajectory: the physics record (every ``record_every`` steps).
         t: control instants, (m,), s.
         pose: true pose at the control instants, (m, 3).
-        used: pose the controller was given (true pose or estimate), (m, 3).
+        used: pose the controller was given (true pose, latest frame or estimate; NaN while
+            the robot waited for its camera), (m, 3).
         measured: camera measurement taken in each period, NaN when none, (m, 3).
         u: requested body velocity, (m, 3), m/s, m/s, rad/s.
-        direction: favoured axis index, -1 for the whole-space law, (m,).
+        direction: favoured axis index, -1 for the whole-space law, -2 while not moving
+            (stopped, or waiting for the camera), (m,).
         distance: true distance of the reference point to the goal, (m,), m.
         clearance: gap between the robot disc and the obstacles/boundary, (m,), m.
         collided: the bumper touched an obstacle or the wall (MuJoCo contact).
@@ -147,17 +149,13 @@ class LoopResult:
             return {}
         em = np.hypot(*(self.measured[meas, :2] - self.pose[meas, :2]).T)
         eu = np.hypot(*(self.used[:, :2] - self.pose[:, :2]).T)
+        have = ~np.isnan(eu)  # not while waiting for the first frame
         return dict(
             measurement_error_rms_m=float(np.sqrt(np.mean(em**2))),
-            estimate_error_rms_m=float(np.sqrt(np.mean(eu**2))),
-            estimate_error_rms_at_frames_m=float(np.sqrt(np.mean(eu[meas] ** 2))),
+            estimate_error_rms_m=float(np.sqrt(np.mean(eu[have] ** 2))),
+            estimate_error_rms_at_frames_m=float(np.sqrt(np.mean(eu[meas & have] ** 2))),
             estimated_final_distance_m=float(np.hypot(*(self.used[-1, :2] - self.goal[:2]))),
             frames=int(meas.sum()))
-
-    @property
-    def q(self) -> np.ndarray:
-        """The true pose at the control instants (the name the navigation plots read)."""
-        return self.pose
 
     def summary(self) -> dict:
         """The numbers the CLI prints (SI units)."""
@@ -192,6 +190,10 @@ class Estimator(Protocol):
         """Fuse a measured pose (None: no frame)."""
 
     @property
+    def ready(self) -> bool:
+        """Whether it has an estimate yet (a filter started from the first camera frame)."""
+
+    @property
     def mean(self) -> np.ndarray:
         """The estimated pose [x, y, theta]."""
 
@@ -202,10 +204,13 @@ class Sensing:
 
     Attributes:
         camera: has ``period`` (s) and ``measure(qpos) -> (3,) | None``; None: true pose.
-        estimator: has predict/update/mean; None: the controller uses the measurement (or the
-            true pose without a camera).
+        estimator: has predict/update/ready/mean; None: the controller uses the latest
+            measurement (or the true pose without a camera).
         stop_distance: stop when the pose the controller uses is this close to the goal, m
-            (0: never).
+            (0: never; the rule is ``estimation.stop_reached``).
+
+    With a camera the loop never gives the true pose to the controller: until the first frame
+    (or, with an estimator, until the estimator is ready) the robot is held still.
     """
 
     camera: object | None = None
@@ -224,8 +229,8 @@ def commands_for(imap: InverseMap, u: np.ndarray) -> dict[Axis, AxisCommand]:
             for a, c in cmds.items()}
 
 
-def run_closed_loop(models: Sequence[BuiltModel], controllers: Sequence,
-                    imaps: Sequence[InverseMap], *, world, start: Sequence[float],
+def run_closed_loop(models: Sequence[BuiltModel], controllers: Sequence[Controller],
+                    imaps: Sequence[InverseMap], *, world: SphereWorld, start: Sequence[float],
                     goal: Sequence[float],
                     settings: LoopSettings = LoopSettings(), labels: Sequence[str] | None = None,
                     sensing: Sequence[Sensing] | None = None, nthread: int = 0,
@@ -235,7 +240,7 @@ def run_closed_loop(models: Sequence[BuiltModel], controllers: Sequence,
 
     Args:
         models: navigation-scene models (stickslip_mj.physics.world_scene), one per robot.
-        controllers: objects with ``commands(q (n, 3)) -> (u (n, 3), direction (n,))``.
+        controllers: the laws (``controllers.Controller``), one per robot.
         imaps: inverse drive maps, one per robot.
         world: the controllers.SphereWorld (for clearance).
         start: common start pose [x, y, theta].
@@ -274,6 +279,7 @@ def run_closed_loop(models: Sequence[BuiltModel], controllers: Sequence,
     collided = np.zeros(n, bool)
     stopped: list[float | None] = [None] * n
     next_frame = np.zeros(n)
+    latest = np.full((n, 3), np.nan)  # each robot's latest camera frame
     active = np.ones(n, bool)
     last = periods
     for p in range(periods + 1):
@@ -285,28 +291,26 @@ def run_closed_loop(models: Sequence[BuiltModel], controllers: Sequence,
             log["pose"][i, p] = truth[i]
             s = sensing[i]
             used = truth[i]
-            if s.camera is not None and t + 1e-12 >= next_frame[i]:
-                z = s.camera.measure(qpos[i])
-                next_frame[i] += s.camera.period
-                if z is not None:
-                    log["measured"][i, p] = z
-                if s.estimator is not None:
-                    s.estimator.update(z)
-                elif z is not None:
-                    used = np.asarray(z, float)
+            if s.camera is not None:
+                if t + 1e-12 >= next_frame[i]:
+                    z = s.camera.measure(qpos[i])
+                    next_frame[i] += s.camera.period
+                    if z is not None:
+                        log["measured"][i, p] = latest[i] = z
+                    if s.estimator is not None:
+                        s.estimator.update(z)
+                used = latest[i].copy()  # NaN before the first frame
             if s.estimator is not None:
-                used = np.asarray(s.estimator.mean, float)
+                used = np.asarray(s.estimator.mean, float)  # NaN until ready
             log["used"][i, p] = used
-            if active[i] and s.stop_distance > 0 and \
-                    np.hypot(*(used[:2] - goal[:2])) < s.stop_distance:
+            have_pose = not np.isnan(used[0])  # else the robot waits for its camera
+            if active[i] and have_pose and \
+                    stop_reached(float(np.hypot(*(used[:2] - goal[:2]))), s.stop_distance):
                 active[i] = False
                 stopped[i] = t
-            if active[i]:
-                if hasattr(controllers[i], "hysteresis"):
-                    prev = np.array([direction[i, p - 1] if p else -1])
-                    u, j = controllers[i].commands(used[None], previous=prev)
-                else:
-                    u, j = controllers[i].commands(used[None])
+            if active[i] and have_pose:
+                prev = np.array([direction[i, p - 1] if p else -1])
+                u, j = controllers[i].commands(used[None], prev)
                 u, j = u[0], int(j[0])
             else:
                 u, j = np.zeros(3), -2

@@ -15,6 +15,7 @@ from stickslip_mj.physics.params import DEFAULT_PRESET, PRESET_NAMES
 from stickslip_mj.physics.sim import run_open_loop
 from stickslip_mj.progress import Progress
 from stickslip_mj.resources import SCENARIO_DIR
+from stickslip_mj.resources import scenario_path as resolve_scenario
 from stickslip_mj.viz.plots import axes_figure, save_figure
 
 AXES_DRIVES = {
@@ -57,12 +58,13 @@ def axes_demo(out: pathlib.Path, preset: str, progress=None) -> dict:
 def navigation_demo(out: pathlib.Path, scenario_path: str, preset: str, t_end: float | None,
                     quiet: bool) -> tuple[dict, list]:
     """Section IV: both controllers on the kinematic model and on the physics; Figs. 5-7."""
-    from controllers import ScenarioError, load_scenario, simulate
+    from controllers import ScenarioError, simulate
     from stickslip_mj.closed_loop.episodes import CONTROLLERS, run_physics, save_result
+    from stickslip_mj.closed_loop.scenario import load_scenario
     from stickslip_mj.viz.plots_navigation import navigation_figures
 
     try:
-        scenario = load_scenario(scenario_path)
+        scenario = load_scenario(resolve_scenario(scenario_path))
     except ScenarioError as exc:
         raise UserError(str(exc)) from None
     nav = scenario.navigation_function()

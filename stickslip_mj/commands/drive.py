@@ -7,12 +7,15 @@ import json
 import math
 
 from stickslip_mj.errors import UserError
-from stickslip_mj.maps.stickslip_laws import SETTLE, SOFT_START
-from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, validate_stepping
+from stickslip_mj.maps.measure import Timing, steady_motion
+from stickslip_mj.physics.drive import Axis, AxisCommand, validate_stepping
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.params import DEFAULT_PRESET, PRESET_NAMES, get_preset, override
 from stickslip_mj.physics.sim import run_open_loop
 from stickslip_mj.progress import Progress
+
+# The defaults are the steady-motion measurement's own (stickslip_mj.maps.measure.Timing).
+SOFT_START, SETTLE = Timing().soft_start, Timing().settle
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -66,19 +69,18 @@ def run(args: argparse.Namespace) -> int:
     axis = Axis(args.axis)
     direction = 1 if args.direction == "+" else -1
     cmd = {axis: AxisCommand.stepping(args.frequency, args.amplitude, direction)}
+    timing = Timing(soft_start=args.soft_start, settle=args.settle, window=args.duration)
     with Progress("drive", enabled=not args.json) as progress:
-        (traj,) = run_open_loop(built, cmd, args.soft_start + args.settle + args.duration,
-                                soft_start=args.soft_start, contacts=args.contacts,
-                                progress=progress)
+        (traj,) = run_open_loop(built, cmd, timing.duration, soft_start=timing.soft_start,
+                                contacts=args.contacts, progress=progress)
     traj = type(traj)(**{**traj.__dict__, "meta": dict(
         traj.meta, axis=axis.value, direction=direction, frequency=args.frequency,
         amplitude=args.amplitude)})
-    window = traj.window(args.soft_start + args.settle, None)
-    vb = window.mean_velocity_body()
-    vw = window.mean_velocity_world()
-    k = AXIS_ORDER.index(axis)
+    measured = steady_motion([cmd], [traj], timing)
+    vb, vw = measured.velocity[0], measured.velocity_world[0]
     f = args.frequency
-    step = vb[k] / f if f > 0 else 0.0
+    step = float(measured.step_per_cycle[0])
+    step = 0.0 if math.isnan(step) else step  # 0 Hz or 0 V: the axis does not step
     step_m = step * robot.leg_radius if axis is Axis.THETA else step
     if args.out:
         traj.save(args.out)
@@ -90,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
         velocity_world=[float(v) for v in vw], velocity_body=[float(v) for v in vb],
         step_per_cycle_m=float(step_m),
         step_per_cycle_rad=float(step) if axis is Axis.THETA else None,
-        max_lift_m=float(traj.height.max() - traj.height[0]),
+        max_lift_m=float(measured.max_lift[0]),
         trajectory=args.out,
     )
     if args.json:

@@ -3,17 +3,19 @@
 from __future__ import annotations
 
 import argparse
-import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from controllers import KinematicResult, Scenario, ScenarioError, load_scenario, simulate
-from stickslip_mj.errors import UserError
+from controllers import CONTROLLERS, KinematicResult, Scenario, simulate
+from stickslip_mj.closed_loop.scenario import load_scenario
+from stickslip_mj.commands import _args
+from stickslip_mj.outputs import check_finite, json_text, output_set, pause
+from stickslip_mj.physics.params import PRESET_NAMES
+from stickslip_mj.resources import scenario_path
 
-CONTROLLERS = ("favoured", "whole-space")
 DEFAULT_OUT = Path("stickslip-out") / "navigate"
 
 
@@ -66,7 +68,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=None, help="seed (default: the scenario's)")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output dir ({DEFAULT_OUT})")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--preset", choices=("nominal", "as-built"), default=None,
+    p.add_argument("--preset", choices=PRESET_NAMES, default=None,
                    help="physics only: robot preset (default: the scenario's [physics] preset)")
     p.add_argument("--t-end", type=float, default=None, metavar="S",
                    help="physics only: simulated time (default: the scenario's)")
@@ -74,7 +76,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    from stickslip_mj.physics.trajectory import atomic_savez
+    from stickslip_mj.files import atomic_savez
 
     atomic_savez(path, arrays)
 
@@ -83,66 +85,69 @@ def _write_figures(scenario: Scenario, label: str, res: KinematicResult, out: Pa
     from stickslip_mj.viz.plots import save_figure
     from stickslip_mj.viz.plots_navigation import navigation_figures
 
-    return [save_figure(fig, out / f"{name}_{label}.png", dpi=120)
-            for name, fig in navigation_figures(scenario.world, {label: res}).items()]
+    paths = []
+    for name, fig in navigation_figures(scenario.world, {label: res}).items():
+        paths.append(save_figure(fig, out / f"{name}_{label}.png", dpi=120))
+        pause("figure")
+    return paths
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the subcommand; bad input raises :class:`UserError`."""
-    try:
-        scenario = load_scenario(args.scenario)
-    except ScenarioError as exc:
-        raise UserError(str(exc)) from None
+    """Run the subcommand; bad input raises :class:`UserError` (or ScenarioError)."""
+    out = _args.output_dir("--out", args.out)
+    if args.seed is not None:
+        _args.seed("--seed", args.seed)
+    if args.t_end is not None:
+        _args.number("--t-end", args.t_end, low=0.0, low_open=True, unit="s")
+    scenario = load_scenario(scenario_path(args.scenario))
     seed = scenario.simulation.seed if args.seed is None else args.seed
-    if seed < 0:
-        raise UserError(f"--seed must be >= 0, got {seed}")
-    if args.t_end is not None and not (np.isfinite(args.t_end) and args.t_end > 0):
-        raise UserError(f"--t-end {args.t_end!r} s is not accepted; give a value > 0")
-    try:
-        if args.model == "physics":
-            res = _run_physics(scenario, args.controller, seed, preset=args.preset,
-                               t_end=args.t_end, json_out=args.json)
-        else:
-            res = MODELS[args.model](scenario, args.controller, seed)
-    except ScenarioError as exc:
-        raise UserError(str(exc)) from None
-    out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UserError(f"cannot create --out {str(out)!r}: {exc.strerror}") from None
-    stem = f"{scenario.name}_{args.model}_{args.controller}"
-    npz = out / f"{stem}.npz"
+    if args.model == "physics" and args.t_end is not None:
+        period = scenario.physics.control_period
+        _args.number("--t-end", args.t_end, low=period, unit="s",
+                     why=f"at least one control period, physics.control_period = {period:g} s")
     if args.model == "physics":
-        from stickslip_mj.closed_loop.episodes import save_result
-
-        npz, _ = save_result(res, out, stem)
+        res = _run_physics(scenario, args.controller, seed, preset=args.preset,
+                           t_end=args.t_end, json_out=args.json)
     else:
-        _write_npz(
-            npz,
-            {
-                "t": res.t,
-                "q": res.q,
-                "u": res.u,
-                "error": res.error,
-                "direction": res.direction,
-                "distance": res.distance,
-                "clearance": res.clearance,
-                "goal": scenario.goal,
-            },
-        )
-    figs = _write_figures(scenario, f"{args.model}_{args.controller}", res, out)
-    summary: dict[str, Any] = {
-        "scenario": str(args.scenario),
-        "model": args.model,
-        "controller": args.controller,
-        **res.summary(),
-        "seed": seed,
-        "trajectory": str(npz),
-        "figures": [str(f) for f in figs],
-    }
+        res = MODELS[args.model](scenario, args.controller, seed)
+    check_finite(res.summary())
+    stem = f"{scenario.name}_{args.model}_{args.controller}"
+    with output_set(out) as stage:
+        pause("simulated")
+        if args.model == "physics":
+            from stickslip_mj.closed_loop.episodes import save_result
+
+            npz, _ = save_result(res, stage, stem)
+        else:
+            npz = stage / f"{stem}.npz"
+            _write_npz(
+                npz,
+                {
+                    "t": res.t,
+                    "q": res.pose,
+                    "u": res.u,
+                    "error": res.error,
+                    "direction": res.direction,
+                    "distance": res.distance,
+                    "clearance": res.clearance,
+                    "goal": scenario.goal,
+                },
+            )
+        pause("trajectory")
+        figs = _write_figures(scenario, f"{args.model}_{args.controller}", res, stage)
+        summary: dict[str, Any] = {
+            "scenario": str(args.scenario),
+            "model": args.model,
+            "controller": args.controller,
+            **res.summary(),
+            "seed": seed,
+            "trajectory": str(out / npz.name),
+            "figures": [str(out / f.name) for f in figs],
+        }
+        text = json_text(summary)
+        pause("commit")
     if args.json:
-        print(json.dumps(summary))
+        print(text)
     else:
         t100 = summary["time_to_100um_s"]
         print(
@@ -151,5 +156,5 @@ def run(args: argparse.Namespace) -> int:
             f"within 100 um at {'never' if t100 is None else f'{t100:.3g} s'}, "
             f"{'COLLIDED' if res.collided else 'no collision'}"
         )
-        print(f"wrote {npz} and {len(figs)} figures in {out}")
+        print(f"wrote {out / npz.name} and {len(figs)} figures in {out}")
     return 0

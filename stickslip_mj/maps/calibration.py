@@ -2,7 +2,8 @@
 
 Calibration drives the physics along each favoured half-direction (+x, -x, +y, -y, +theta,
 -theta) at a fixed peak amplitude (the rated 150 V) over a grid of sawtooth frequencies, and once
-in scanning mode per half-direction, and measures the steady body velocity (:func:`measure`).
+in scanning mode per half-direction, and measures the steady body velocity
+(:func:`stickslip_mj.maps.measure.measure`, at its default timing).
 The map is tabulated, not learned: the measured speed rises monotonically with frequency over the
 calibrated band (50-1200 Hz; above ~1.4 kHz the robot hops and the law is not monotone), so the
 inverse frequency(speed) is a monotone PCHIP interpolant (``scipy.interpolate.PchipInterpolator``)
@@ -29,12 +30,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import datetime
-import json
-import math
 import os
 import pathlib
 import sys
-import zipfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -42,11 +40,24 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from stickslip_mj.errors import UserError
-from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, Mode
+from stickslip_mj.fields import (
+    FREQUENCY_MAX,
+    ISO_DATE,
+    SPEED_MAX,
+    SPIN_MAX,
+    TIME_MAX,
+    TIMESTEP_MAX,
+    Array,
+    Num,
+    Schema,
+    Section,
+    Text,
+)
+from stickslip_mj.files import check_provenance, shipped, write_npz
+from stickslip_mj.maps.measure import Timing, measure
+from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, validate_stepping
 from stickslip_mj.physics.model import BuiltModel
-from stickslip_mj.physics.sim import run_open_loop
-from stickslip_mj.physics.trajectory import atomic_savez
-from stickslip_mj.resources import DATA_DIR
+from stickslip_mj.physics.params import INTEGRATORS
 
 FORMAT = "stickslip_mj.inverse_map"
 VERSION = 1
@@ -59,100 +70,6 @@ DEFAULT_GRID = 10
 # Scanning calibration rate: the level must stay inside the stroke for the whole run
 # (rate * (soft_start / 2 + settle + window) = 1000 * 0.095 = 95 V < 150 V).
 SCAN_RATE = 1000.0
-BATCH = 48  # runs per batched call (memory of the recorded states)
-
-
-@dataclass(frozen=True)
-class Timing:
-    """How one velocity measurement runs: soft start, settling, then the averaging window.
-
-    At 1.2 kHz the body needs ~40 ms after a 30 ms soft start to reach its steady speed
-    (friction-limited acceleration); the window then holds whole cycles of the slowest stepping
-    axis (at least two at 50 Hz).
-
-    Attributes:
-        soft_start: amplitude and frequency ramp, s.
-        settle: time at the full command before the window, s.
-        window: averaging window at the end of the run, s.
-    """
-
-    soft_start: float = 0.03
-    settle: float = 0.04
-    window: float = 0.04
-
-    @property
-    def duration(self) -> float:
-        """Total simulated time, s."""
-        return self.soft_start + self.settle + self.window
-
-
-@dataclass(frozen=True)
-class Measured:
-    """Mean steady body velocities of a batch of drives.
-
-    Attributes:
-        velocity: mean body velocity over the window [ux, uy, omega], (n, 3), m/s, m/s, rad/s.
-        repeat: |difference| between the two half-windows' means, (n, 3): the measurement's own
-            repeatability (a steady drive gives equal halves).
-    """
-
-    velocity: np.ndarray
-    repeat: np.ndarray
-
-
-def _window_start(cmds: dict[Axis, AxisCommand], timing: Timing) -> tuple[float, float]:
-    """Start and mid-point of the averaging window: whole cycles of the slowest stepping axis."""
-    end = timing.duration
-    freqs = [c.frequency for c in cmds.values()
-             if c.mode is Mode.STEPPING and c.frequency > 0 and c.amplitude > 0]
-    if not freqs:
-        return end - timing.window, end - timing.window / 2
-    f = min(freqs)
-    ncyc = math.floor(f * timing.window + 1e-9)
-    if ncyc < 2:
-        return end - timing.window, end - timing.window / 2
-    return end - ncyc / f, end - (ncyc // 2) / f
-
-
-def measure(models: BuiltModel | Sequence[BuiltModel], commands: Sequence[dict[Axis, AxisCommand]],
-            *, timing: Timing = Timing(), nthread: int = 0,
-            progress: Callable[[float], None] | None = None) -> Measured:
-    """Run each command set (one simulation each, batched in C) and measure its steady velocity.
-
-    Args:
-        models: one model for all, or one per command set.
-        commands: axis commands per simulation, (n,).
-        timing: soft start, settling and window.
-        nthread: worker threads (0: all cores).
-        progress: called with the share done.
-
-    Returns:
-        The velocities and their half-window repeatability, (n, 3) each.
-    """
-    nthread = nthread or (os.cpu_count() or 1)
-    commands = list(commands)
-    n = len(commands)
-    per_model = not isinstance(models, BuiltModel)
-    vel = np.empty((n, 3))
-    rep = np.empty((n, 3))
-    # Batches of BATCH runs bound the memory of the recorded states (~15 MB per 110 ms run);
-    # every run is independent, so the batch size does not change any result.
-    for lo in range(0, n, BATCH):
-        hi = min(n, lo + BATCH)
-        sub = list(models)[lo:hi] if per_model else models
-
-        def part(share: float, lo: int = lo, hi: int = hi) -> None:
-            if progress is not None:
-                progress((lo + share * (hi - lo)) / n)
-
-        trajs = run_open_loop(sub, commands[lo:hi], timing.duration,
-                              soft_start=timing.soft_start, nthread=nthread, progress=part)
-        for i, (cmds, tr) in enumerate(zip(commands[lo:hi], trajs, strict=True), start=lo):
-            t0, tm = _window_start(cmds, timing)
-            vel[i] = tr.window(t0, None).mean_velocity_body()
-            rep[i] = np.abs(tr.window(t0, tm).mean_velocity_body()
-                            - tr.window(tm, None).mean_velocity_body())
-    return Measured(vel, rep)
 
 
 @dataclass(frozen=True)
@@ -189,7 +106,7 @@ class Calibration:
 
 
 def calibrate(built: BuiltModel, *, grid: int = DEFAULT_GRID, amplitude: float | None = None,
-              timing: Timing = Timing(), nthread: int = 0,
+              timing: Timing | None = None, nthread: int = 0,
               progress: Callable[[float], None] | None = None) -> InverseMap:
     """Measure the six half-directions on ``built`` and build the inverse map.
 
@@ -197,7 +114,8 @@ def calibrate(built: BuiltModel, *, grid: int = DEFAULT_GRID, amplitude: float |
         built: the model to calibrate.
         grid: number of frequencies in [F_LOW, F_HIGH], >= 2.
         amplitude: stepping peak amplitude, V (default the rated voltage).
-        timing: measurement timing.
+        timing: measurement timing (default :class:`stickslip_mj.maps.measure.Timing`'s, the
+            shipped maps' timing).
         nthread: worker threads (0: all cores).
         progress: called with the share done.
 
@@ -209,6 +127,7 @@ def calibrate(built: BuiltModel, *, grid: int = DEFAULT_GRID, amplitude: float |
     """
     if int(grid) != grid or grid < 2:
         raise UserError(f"calibration grid {grid!r} is not accepted; give an integer >= 2")
+    timing = Timing() if timing is None else timing
     amp = float(built.preset.robot.tube.rated_voltage if amplitude is None else amplitude)
     freqs = np.linspace(F_LOW, F_HIGH, int(grid))
     cmds = [{a: AxisCommand.stepping(f, amp, s)} for a, s in HALF_DIRECTIONS for f in freqs]
@@ -393,74 +312,112 @@ class InverseMap:
         """Write the map (.npz, JSON header with the provenance) atomically."""
         cal = self.calibration
         arrays = dict(frequency=cal.frequency, velocity=cal.velocity, repeat=cal.repeat,
-                      scan_velocity=cal.scan_velocity,
-                      header=np.array(json.dumps(self.provenance)))
-        return atomic_savez(pathlib.Path(path), arrays)
+                      scan_velocity=cal.scan_velocity)
+        return write_npz(path, FORMAT, VERSION, self.provenance, arrays)
 
     @classmethod
     def load(cls, path: str | os.PathLike, built: BuiltModel) -> InverseMap:
-        """Read a map and check that it was calibrated on ``built``.
+        """Read a map, check every field (:func:`schema`) and that it was calibrated on ``built``.
 
         Raises:
-            UserError: missing or corrupt file, another format version, or a map built for
-                another model hash, preset, seed or numerical settings.
+            UserError: missing, corrupt or foreign file, another format version, a field of the
+                wrong type, shape or range or inconsistent with the others (the message names
+                it), or a map built for another model hash, preset, seed or numerical settings.
         """
         path = pathlib.Path(path)
-        if not path.is_file():
-            raise UserError(f"inverse map {path} does not exist; make it with `stickslip "
-                            f"calibrate --preset {built.preset.name} --out {path}`")
+        make = f"stickslip calibrate --preset {built.preset.name} --out {path}"
+        data = schema(built).read(path, hint=f"make it with `{make}`")
+        prov = data.header
+        check_provenance(prov, built, what="inverse map", path=path, made="calibrated",
+                         fix=f"regenerate it with `{make}`")
+        g, a = prov["grid"], data.arrays
+        timing = Timing(**{k: g["timing"][k] for k in ("soft_start", "settle", "window")})
+        cal = Calibration(float(g["amplitude"]), a["frequency"], a["velocity"], a["repeat"],
+                          float(g["scan_rate"]), a["scan_velocity"], timing)
         try:
-            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
-                prov = json.loads(str(z["header"]))
-                data = {k: z[k] for k in ("frequency", "velocity", "repeat", "scan_velocity")}
-            if not isinstance(prov, dict) or prov.get("format") != FORMAT:
-                raise UserError(f"{path} is not a stickslip_mj inverse map")
-            g = prov["grid"]
-            timing = Timing(**g["timing"])
-            amp, rate = float(g["amplitude"]), float(g["scan_rate"])
-        except UserError:
-            raise
-        except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError) as exc:
-            raise UserError(f"inverse map {path} is corrupt ({type(exc).__name__})") from None
-        if prov.get("version") != VERSION:
-            raise UserError(f"{path} has inverse-map format version {prov.get('version')!r}; "
-                            f"this build reads {VERSION}; regenerate it")
-        n = data["frequency"].shape[0] if data["frequency"].ndim == 1 else -1
-        shapes = dict(velocity=(6, n, 3), repeat=(6, n, 3), scan_velocity=(6, 3))
-        if n < 2 or any(data[k].shape != s for k, s in shapes.items()) or not all(
-                np.isfinite(v).all() for v in data.values()):
-            raise UserError(f"inverse map {path} is corrupt: arrays missing, misshapen or "
-                            f"non-finite")
-        _check_provenance(path, prov, built)
-        cal = Calibration(amp, data["frequency"], data["velocity"], data["repeat"], rate,
-                          data["scan_velocity"], timing)
-        return cls(cal, prov)
+            return cls(cal, prov)
+        except UserError as exc:  # a half-direction whose speed does not rise with frequency
+            raise UserError(f"inverse map {path}: {exc}") from None
 
     @classmethod
     def for_model(cls, built: BuiltModel) -> InverseMap:
         """The shipped map of ``built.preset.name`` (stickslip_mj/data/map_<preset>.npz)."""
-        return cls.load(shipped_path(built.preset.name), built)
+        return cls.load(shipped("map", built.preset.name), built)
 
 
-def shipped_path(preset: str) -> pathlib.Path:
-    """Where the shipped map of a preset lives."""
-    return DATA_DIR / f"map_{preset}.npz"
+# The numerical settings as a map records them (physics.params.Numerics; the ranges of
+# physics.params.validate_preset).
+NUMERICS = Section("numerics", (
+    Num("timestep", 0, TIMESTEP_MAX, "s", lo_open=True),
+    Num("contact_impedance", 0, 1, lo_open=True, hi_open=True),
+    Num("impratio", 0, None, lo_open=True),
+    Num("noslip_iterations", 0, None, integer=True),
+    Num("tolerance", 0, None),
+    Num("iterations", 1, None, integer=True),
+    Text("integrator", choices=INTEGRATORS),
+))
+# The measurement timing (maps.measure.Timing) as a map records it.
+TIMING = Section("timing", (Num("soft_start", 0, TIME_MAX, "s"), Num("settle", 0, TIME_MAX, "s"),
+                            Num("window", 0, TIME_MAX, "s", lo_open=True)))
+_VELOCITY = (SPEED_MAX, SPEED_MAX, SPIN_MAX)
+_UNITS = ("m/s", "m/s", "rad/s")
 
 
-def _check_provenance(path: pathlib.Path, prov: dict, built: BuiltModel) -> None:
+def schema(built: BuiltModel) -> Schema:
+    """Every field of an inverse-map file, with the ranges of ``built``'s robot and amplifier.
+
+    The stepping amplitude is in (0, rated voltage]; the scanning rate in (0, slew rate] (a
+    faster ramp cannot be followed by the amplifier); the frequency table strictly increasing
+    from ``grid.f_low`` to ``grid.f_high`` (the PCHIP interpolant needs it) and drivable at the
+    amplitude to its top; velocities (m/s, m/s, rad/s) bounded by ``fields.SPEED_MAX`` and
+    ``fields.SPIN_MAX``; the repeatability non-negative.
+
+    Args:
+        built: the model the map is loaded for.
+
+    Returns:
+        The schema.
+    """
     p = built.preset
-    fix = f"regenerate it with `stickslip calibrate --preset {p.name} --out {path}`"
-    if prov.get("preset") != p.name or prov.get("seed") != p.seed:
-        raise UserError(f"inverse map {path} was calibrated for preset {prov.get('preset')!r} "
-                        f"(seed {prov.get('seed')!r}), not {p.name!r} (seed {p.seed!r}); "
-                        f"use that preset's map or {fix}")
-    if prov.get("model_hash") != built.model_hash:
-        raise UserError(f"inverse map {path} was calibrated on model files "
-                        f"{str(prov.get('model_hash'))[:12]}, these are {built.model_hash[:12]}; "
-                        f"{fix}")
-    if prov.get("numerics") != dataclasses.asdict(p.numerics):
-        raise UserError(f"inverse map {path} was calibrated with other numerical settings "
-                        f"({prov.get('numerics')!r}); {fix}")
+
+    def band(h: dict, a: dict) -> str | None:
+        g, f = h["grid"], a["frequency"]
+        if not g["f_low"] < g["f_high"]:
+            return (f"header fields grid.f_low = {g['f_low']:g} Hz and grid.f_high = "
+                    f"{g['f_high']:g} Hz do not make a band (f_low < f_high)")
+        if not (np.isclose(f[0], g["f_low"], rtol=1e-12, atol=0)
+                and np.isclose(f[-1], g["f_high"], rtol=1e-12, atol=0)):
+            return (f"array 'frequency' spans {f[0]:g}-{f[-1]:g} Hz; header fields grid.f_low "
+                    f"and grid.f_high say {g['f_low']:g}-{g['f_high']:g} Hz")
+        try:
+            validate_stepping(float(f[-1]), float(g["amplitude"]),
+                              rated_voltage=p.robot.tube.rated_voltage, amplifier=p.amplifier)
+        except UserError as exc:
+            return f"array 'frequency' cannot be driven to its top: {exc}"
+        return None
+
+    return Schema(
+        what="inverse map", format=FORMAT, version=VERSION,
+        fields=(
+            Text("model_hash"), Text("preset"), Num("seed", integer=True, nullable=True),
+            NUMERICS, Text("date", **ISO_DATE),
+            Section("grid", (
+                Num("n", 2, None, integer=True, dim="n"),
+                Num("f_low", 0, FREQUENCY_MAX, "Hz", lo_open=True),
+                Num("f_high", 0, FREQUENCY_MAX, "Hz", lo_open=True),
+                Num("amplitude", 0, p.robot.tube.rated_voltage, "V", lo_open=True),
+                Num("scan_rate", 0, p.amplifier.slew_rate, "V/s", lo_open=True),
+                TIMING,
+            )),
+        ),
+        arrays=(
+            Array("frequency", ("n",), 0, FREQUENCY_MAX, "Hz", increasing=True),
+            Array("velocity", (6, "n", 3), tuple(-v for v in _VELOCITY), _VELOCITY, _UNITS),
+            Array("repeat", (6, "n", 3), 0, _VELOCITY, _UNITS),
+            Array("scan_velocity", (6, 3), tuple(-v for v in _VELOCITY), _VELOCITY, _UNITS),
+        ),
+        checks=(band,),
+    )
 
 
 def regenerate(presets: Sequence[str] = ("nominal", "as-built"), *, grid: int = DEFAULT_GRID,
@@ -474,7 +431,7 @@ def regenerate(presets: Sequence[str] = ("nominal", "as-built"), *, grid: int = 
         built = build_model(name)
         with Progress(f"calibrate {name}") as progress:
             inv = calibrate(built, grid=grid, nthread=nthread, progress=progress)
-        out.append(inv.save(shipped_path(name)))
+        out.append(inv.save(shipped("map", name)))
         print(f"wrote {out[-1]}")
     return out
 

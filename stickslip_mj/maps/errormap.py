@@ -24,20 +24,31 @@ floored at C_FLOOR: (4) needs c > 0.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import pathlib
-import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from stickslip_mj.errors import UserError
-from stickslip_mj.maps.calibration import InverseMap, Measured, Timing, measure
+from stickslip_mj.fields import (
+    ISO_DATE,
+    SPEED_MAX,
+    SPIN_MAX,
+    Array,
+    Exact,
+    Num,
+    Numbers,
+    Schema,
+    Section,
+    Text,
+)
+from stickslip_mj.files import check_provenance, shipped, write_npz
+from stickslip_mj.maps.calibration import NUMERICS, TIMING, InverseMap
+from stickslip_mj.maps.measure import Measured, Timing, measure
 from stickslip_mj.physics.drive import AXIS_ORDER, Axis
-from stickslip_mj.physics.model import BuiltModel
-from stickslip_mj.physics.trajectory import atomic_savez
+from stickslip_mj.physics.model import BuiltModel, build_model
 
 FORMAT = "stickslip_mj.errormap"
 VERSION = 1
@@ -284,56 +295,147 @@ class ErrorMapResult:
 
     def save(self, path: str | os.PathLike) -> pathlib.Path:
         """Write errormap.npz atomically (arrays plus a JSON header)."""
-        head = dict(format=FORMAT, version=VERSION, plane=self.plane,
-                    constraint=self.constraint.as_dict(), provenance=self.provenance)
+        head = dict(plane=self.plane, constraint=self.constraint.as_dict(),
+                    provenance=self.provenance)
         arrays = dict(grid_a=self.grid_a, grid_b=self.grid_b, requested=self.requested,
                       performed=self.performed, axis_requested=self.axis_requested,
                       axis_performed=self.axis_performed, axis_spread=self.axis_spread,
-                      u_max=self.u_max, c=self.c,
-                      c_scaled=self.constraint.c_scaled, header=np.array(json.dumps(head)))
-        return atomic_savez(pathlib.Path(path), arrays)
+                      u_max=self.u_max, c=self.c, c_scaled=self.constraint.c_scaled)
+        return write_npz(path, FORMAT, VERSION, head, arrays)
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> ErrorMapResult:
-        """Read an errormap.npz.
+    def load(cls, path: str | os.PathLike, *, built: BuiltModel | None = None
+             ) -> ErrorMapResult:
+        """Read an errormap.npz, checking every field (``SCHEMA``).
+
+        Args:
+            path: the file.
+            built: if given, the map must have been measured on this model (preset, seed,
+                model files, numerical settings where recorded).
 
         Raises:
-            UserError: missing, corrupt or foreign file.
+            UserError: missing, corrupt or foreign file, a field of the wrong type, shape or
+                range or inconsistent with the others (the message names it), or a map measured
+                on another model than ``built``.
         """
         path = pathlib.Path(path)
-        if not path.is_file():
-            raise UserError(f"error map {path} does not exist; make it with `stickslip errormap`")
-        keys = ("grid_a", "grid_b", "requested", "performed", "axis_requested",
-                "axis_performed", "axis_spread", "u_max", "c", "c_scaled")
-        try:
-            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
-                head = json.loads(str(z["header"]))
-                d = {k: z[k] for k in keys}
-            if not isinstance(head, dict) or head.get("format") != FORMAT:
-                raise UserError(f"{path} is not a stickslip_mj error map")
-            if head.get("version") != VERSION:
-                raise UserError(f"{path} has error-map format version {head.get('version')!r}; "
-                                f"this build reads {VERSION}")
-            con = head["constraint"]
-            plane = head["plane"]
-            n, m = len(d["grid_a"]), len(d["axis_requested"])
-            ok = (plane in PLANES and d["requested"].shape == (n, len(d["grid_b"]), 3)
-                  and d["performed"].shape == d["requested"].shape
-                  and d["axis_performed"].shape == (m, 3) and d["axis_spread"].shape == (m, 3)
-                  and d["c"].shape == (3, 3)
-                  and np.isfinite(d["performed"]).all())
-            if not ok:
-                raise UserError(f"error map {path} is corrupt: arrays misshapen or non-finite")
-            constraint = Constraint(d["u_max"], d["c"], d["c_scaled"],
-                                    np.array(con["exists"], bool), float(con["margin"]),
-                                    float(con["length_scale"]))
-        except UserError:
-            raise
-        except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError) as exc:
-            raise UserError(f"error map {path} is corrupt ({type(exc).__name__})") from None
-        return cls(plane, d["grid_a"], d["grid_b"], d["requested"], d["performed"],
+        data = SCHEMA.read(path, hint="make it with `stickslip errormap`")
+        h, d = data.header, data.arrays
+        if built is not None:
+            check_provenance(h["provenance"], built, what="error map", path=path,
+                             made="measured",
+                             fix=f"regenerate it with `stickslip errormap --preset "
+                                 f"{built.preset.name} --plane {h['plane']} --grid "
+                                 f"{len(d['grid_a'])} --out DIR` and copy DIR/errormap.npz to "
+                                 f"{path}")
+        con = h["constraint"]
+        constraint = Constraint(d["u_max"], d["c"], d["c_scaled"], np.array(con["exists"], bool),
+                                float(con["margin"]), float(con["length_scale"]))
+        return cls(h["plane"], d["grid_a"], d["grid_b"], d["requested"], d["performed"],
                    d["axis_requested"], d["axis_performed"], d["axis_spread"], constraint,
-                   head.get("provenance", {}))
+                   h["provenance"])
+
+
+_VELOCITY = (SPEED_MAX, SPEED_MAX, SPIN_MAX)
+_NEGATIVE = tuple(-v for v in _VELOCITY)
+_UNITS = ("m/s", "m/s", "rad/s")
+# (4) holds where sum_i c~_ij < 1; the sum is recomputed here in another order, so it may differ
+# from the one favoured_constraint compared with 1 by a few ulp.
+_SUM_SLACK = 1e-12
+
+
+def _check_grids(h: dict, a: dict) -> str | None:
+    """The grids within their axes' bounds, ``requested`` the plane grid, the sweep one-axis."""
+    ia, ib = (AXIS_ORDER.index(x) for x in PLANES[h["plane"]])
+    for name, j in (("grid_a", ia), ("grid_b", ib)):
+        top = float(np.max(np.abs(a[name])))
+        if top > _VELOCITY[j]:
+            return (f"array {name!r} reaches |u_{AXIS_ORDER[j].value}| = {top:.6g} "
+                    f"{_UNITS[j]}; at most {_VELOCITY[j]:g} {_UNITS[j]} is physical")
+    want = np.zeros_like(a["requested"])
+    want[:, :, ia], want[:, :, ib] = a["grid_a"][:, None], a["grid_b"][None, :]
+    if not np.array_equal(a["requested"], want):
+        i, k, _ = (int(v) for v in np.argwhere(a["requested"] != want)[0])
+        return (f"array 'requested' at [{i}, {k}] is {a['requested'][i, k].tolist()}; the "
+                f"{h['plane']} grid (grid_a[{i}], grid_b[{k}]) gives {want[i, k].tolist()}")
+    ones = np.count_nonzero(a["axis_requested"], axis=1)
+    if np.any(ones != 1):
+        i = int(np.flatnonzero(ones != 1)[0])
+        return (f"array 'axis_requested' row {i} = {a['axis_requested'][i].tolist()} is not "
+                f"along one favoured direction (exactly one non-zero component)")
+    return None
+
+
+def _check_constraint(h: dict, a: dict) -> str | None:
+    """The header's constraint agrees with the arrays, and (3)-(4) hold where it exists."""
+    con = h["constraint"]
+    for key in ("u_max", "c", "c_scaled"):
+        head = np.array(con[key], dtype=float)  # JSON null (no bound) reads as NaN
+        if not np.array_equal(head, a[key], equal_nan=True):
+            return (f"header field constraint.{key} = {con[key]!r} disagrees with array "
+                    f"{key!r} = {a[key].tolist()}")
+    sc = scale_vector(float(con["length_scale"]))
+    for j, axis in enumerate(AXIS_ORDER):
+        exists = con["exists"][j]
+        for key in ("c", "c_scaled"):
+            finite = np.isfinite(a[key][:, j])
+            if (exists and not finite.all()) or (not exists and finite.any()):
+                return (f"array {key!r} column {j} ({axis.value}) is {a[key][:, j].tolist()}, "
+                        f"but header field constraint.exists[{j}] = {str(exists).lower()}")
+        if exists != bool(a["u_max"][j] > 0):
+            return (f"header field constraint.exists[{j}] = {str(exists).lower()}, but "
+                    f"u_max[{j}] = {a['u_max'][j]:.6g}")
+        if not exists:
+            continue
+        if not np.allclose(a["c_scaled"][:, j], a["c"][:, j] * sc / sc[j], rtol=1e-12, atol=0):
+            return (f"array 'c_scaled' column {j} is not 'c' made dimensionless with "
+                    f"constraint.length_scale = {con['length_scale']:g} m")
+        total = float(a["c_scaled"][:, j].sum())
+        if not total < 1 + _SUM_SLACK:
+            return (f"array 'c_scaled' column {j} ({axis.value}) sums to {total:.6g}; where "
+                    f"u_max exists, condition (4) holds: the sum is < 1")
+    return None
+
+
+# Every field of an error-map file. The provenance fields besides preset and model hash are
+# optional: synthetic maps (tests) and maps written before numerics were recorded lack some.
+SCHEMA = Schema(
+    what="error map", format=FORMAT, version=VERSION,
+    fields=(
+        Text("plane", choices=tuple(PLANES)),
+        Section("constraint", (
+            Numbers("u_max", (3,), 0, _VELOCITY, _UNITS),
+            Numbers("c", (3, 3), 0, None, nullable_items=True),
+            Numbers("c_scaled", (3, 3), 0, 1, nullable_items=True),
+            Numbers("exists", (3,), flags=True),
+            Num("margin", 0, None),
+            Num("length_scale", 0, 1, "m", lo_open=True),
+            Exact("axes", [a.value for a in AXIS_ORDER]),
+        )),
+        Section("provenance", (
+            Text("preset"),
+            Text("model_hash"),
+            Num("seed", integer=True, required=False, nullable=True),
+            Text("inverse_map_date", **ISO_DATE, required=False, nullable=True),
+            dataclasses.replace(TIMING, required=False),
+            dataclasses.replace(NUMERICS, required=False),
+        )),
+    ),
+    arrays=(
+        Array("grid_a", ("na",), -SPIN_MAX, SPIN_MAX, increasing=True),
+        Array("grid_b", ("nb",), -SPIN_MAX, SPIN_MAX, increasing=True),
+        Array("requested", ("na", "nb", 3), _NEGATIVE, _VELOCITY, _UNITS),
+        Array("performed", ("na", "nb", 3), _NEGATIVE, _VELOCITY, _UNITS),
+        Array("axis_requested", ("m", 3), _NEGATIVE, _VELOCITY, _UNITS),
+        Array("axis_performed", ("m", 3), _NEGATIVE, _VELOCITY, _UNITS),
+        Array("axis_spread", ("m", 3), 0, _VELOCITY, _UNITS),
+        Array("u_max", (3,), 0, _VELOCITY, _UNITS),
+        Array("c", (3, 3), 0, None, nan_ok=True),
+        Array("c_scaled", (3, 3), 0, 1, nan_ok=True),
+    ),
+    minimum={"na": 2, "nb": 2, "m": 1},
+    checks=(_check_grids, _check_constraint),
+)
 
 
 def plane_requests(inverse: InverseMap, plane: str, n: int,
@@ -397,28 +499,40 @@ def measure_errormap(built: BuiltModel, inverse: InverseMap, plane: str, n: int,
                               spread=np.concatenate([meas.repeat[nn:], cspread]))
     p = built.preset
     prov = dict(preset=p.name, seed=p.seed, model_hash=built.model_hash,
+                numerics=dataclasses.asdict(p.numerics),
                 inverse_map_date=inverse.provenance.get("date"),
                 timing=dataclasses.asdict(inverse.calibration.timing))
     return ErrorMapResult(plane, ga, gb, req, perf[:nn].reshape(req.shape), ax, perf[nn:],
                           meas.repeat[nn:], con, prov)
 
 
+def shipped_errormaps(built: BuiltModel, planes: tuple[str, ...] | None = None
+                      ) -> list[ErrorMapResult]:
+    """The shipped error maps of ``built``'s preset (stickslip_mj/data), each checked against it.
+
+    Args:
+        built: the model in use.
+        planes: the planes wanted, in this order (default all, by name); absent ones are skipped.
+
+    Returns:
+        The maps found, possibly none.
+
+    Raises:
+        UserError: a shipped map that is corrupt or was measured on another model.
+    """
+    planes = tuple(sorted(PLANES)) if planes is None else planes
+    paths = [shipped("errormap", built.preset.name, plane) for plane in planes]
+    return [ErrorMapResult.load(p, built=built) for p in paths if p.is_file()]
+
+
 def shipped_constraint(preset: str) -> Constraint | None:
     """(3)-(4) of the shipped error map of ``preset`` (the xy plane first), or None if none.
 
     Raises:
-        UserError: the shipped map was measured on other model files than the current ones.
+        UserError: the shipped map is corrupt or was measured on another model than the current.
     """
-    from stickslip_mj.maps.calibration import DATA_DIR
-    from stickslip_mj.physics.model import build_model
-
-    paths = sorted(DATA_DIR.glob(f"errormap_{preset}_*.npz"),
-                   key=lambda q: (not q.stem.endswith("_xy"), q.name))
-    if not paths:
-        return None
-    m = ErrorMapResult.load(paths[0])
-    if m.provenance.get("model_hash") != build_model(preset).model_hash:
-        raise UserError(f"error map {paths[0]} was measured on other model files; regenerate it "
-                        f"with `stickslip errormap --preset {preset} --plane {m.plane} --grid "
-                        f"{len(m.grid_a)} --out DIR` and copy DIR/errormap.npz there")
-    return m.constraint
+    built = build_model(preset)
+    for plane in ("xy", *sorted(set(PLANES) - {"xy"})):
+        if shipped("errormap", preset, plane).is_file():
+            return shipped_errormaps(built, (plane,))[0].constraint
+    return None

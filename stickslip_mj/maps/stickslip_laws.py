@@ -2,38 +2,47 @@
 
 Step per cycle, frequency and amplitude sweeps, back-slip, cross-axis error, standstill drift.
 
-Each function runs open-loop episodes (batched, C speed) and returns a frozen result; the
+Each function runs open-loop episodes (batched, C speed, through
+:func:`stickslip_mj.maps.measure.measure` and its timing) and returns a frozen result; the
 benchmark ``benchmarks/stickslip_laws.py`` prints them as tables and the tests check them on
 short runs.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from stickslip_mj.maps.measure import Timing, measure
 from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand
 from stickslip_mj.physics.model import BuiltModel
-from stickslip_mj.physics.sim import Runner, run_open_loop
+from stickslip_mj.physics.sim import Runner
 from stickslip_mj.physics.trajectory import Trajectory
-
-# Default timing of a step measurement: the soft start raises amplitude and frequency over 30 ms;
-# the body, accelerated by friction alone (at most mu*g = 1.5 m/s^2, less while the feet slip
-# part of each cycle), reaches its steady speed about 30 ms later (measured: at 1200 Hz the
-# 20 ms means after the soft start read 21.8, 27.4, 28.1, 28.1 mm/s); the mean is taken over
-# the window after that settling time.
-SOFT_START = 0.03
-SETTLE = 0.03
-WINDOW = 0.03
 
 
 @dataclass(frozen=True)
-class DriveSetting:
-    """One open-loop drive: axis commands, by axis (stepping or scanning)."""
+class DriveSetting(Mapping[Axis, AxisCommand]):
+    """One open-loop drive: axis commands, by axis (stepping or scanning).
+
+    A read-only, hashable mapping axis -> command, so it is what
+    :func:`stickslip_mj.maps.measure.measure` and the drive take.
+    """
 
     commands: tuple[tuple[Axis, AxisCommand], ...]
+
+    def __getitem__(self, axis: Axis) -> AxisCommand:
+        """The command of ``axis``."""
+        return dict(self.commands)[axis]
+
+    def __iter__(self) -> Iterator[Axis]:
+        """The axes, in the order given."""
+        return iter([a for a, _ in self.commands])
+
+    def __len__(self) -> int:
+        """Number of commanded axes."""
+        return len(self.commands)
 
     @staticmethod
     def single(axis: Axis, frequency: float, amplitude: float, direction: int = 1
@@ -44,50 +53,6 @@ class DriveSetting:
     def as_dict(self) -> dict[Axis, AxisCommand]:
         """The commands as the dict the drive takes."""
         return dict(self.commands)
-
-
-@dataclass(frozen=True)
-class StepResult:
-    """Mean motion of one open-loop drive over the measurement window.
-
-    Attributes:
-        setting: the drive.
-        velocity_body: mean body-frame velocity [ux, uy, omega], m/s, m/s, rad/s.
-        velocity_world: mean world-frame velocity [vx, vy, omega].
-        step_per_cycle: mean displacement per cycle of the first axis's frequency along that
-            axis (m, or rad for theta); NaN when it does not step.
-        max_lift: largest platform rise above its resting height during the run, m.
-    """
-
-    setting: DriveSetting
-    velocity_body: np.ndarray
-    velocity_world: np.ndarray
-    step_per_cycle: float
-    max_lift: float
-
-
-def measure(models: BuiltModel | Sequence[BuiltModel], settings: Sequence[DriveSetting], *,
-            soft_start: float = SOFT_START, settle: float = SETTLE, window: float = WINDOW,
-            nthread: int = 1, record_every: int = 5) -> list[StepResult]:
-    """Run each drive setting (one simulation each, batched) and measure its mean motion.
-
-    Each run is a soft start, a settling time and the measurement window (all in s).
-    """
-    trajs = run_open_loop(models, [s.as_dict() for s in settings], soft_start + settle + window,
-                          soft_start=soft_start, nthread=nthread, record_every=record_every)
-    return [step_result(s, tr, soft_start + settle)
-            for s, tr in zip(settings, trajs, strict=True)]
-
-
-def step_result(setting: DriveSetting, traj: Trajectory, t0: float) -> StepResult:
-    """The StepResult of a recorded run, averaged from ``t0`` to the end."""
-    w = traj.window(t0, None)
-    vb = w.mean_velocity_body()
-    axis, cmd = setting.commands[0]
-    k = AXIS_ORDER.index(axis)
-    step = vb[k] / cmd.frequency if cmd.frequency > 0 else float("nan")
-    lift = float(np.max(traj.height) - traj.height[0])
-    return StepResult(setting, vb, w.mean_velocity_world(), float(step), lift)
 
 
 @dataclass(frozen=True)
@@ -122,13 +87,17 @@ class FrequencySweep:
 
 
 def frequency_sweep(model: BuiltModel, axis: Axis, frequencies: Sequence[float],
-                    amplitude: float, *, nthread: int = 1, **kw) -> FrequencySweep:
-    """Measure the velocity along ``axis`` at each frequency and fit a line through them."""
+                    amplitude: float, *, nthread: int = 1, timing: Timing | None = None
+                    ) -> FrequencySweep:
+    """Measure the velocity along ``axis`` at each frequency and fit a line through them.
+
+    ``timing`` is the measurement's (default :class:`stickslip_mj.maps.measure.Timing`'s).
+    """
     res = measure(model, [DriveSetting.single(axis, f, amplitude) for f in frequencies],
-                  nthread=nthread, **kw)
+                  timing=timing or Timing(), nthread=nthread)
     k = AXIS_ORDER.index(axis)
     f = np.asarray(frequencies, float)
-    v = np.array([r.velocity_body[k] for r in res])
+    v = res.velocity[:, k]
     return FrequencySweep(axis, amplitude, f, v, v / f, LinearFit.of(f, v))
 
 
@@ -144,12 +113,16 @@ class AmplitudeSweep:
 
 
 def amplitude_sweep(model: BuiltModel, axis: Axis, amplitudes: Sequence[float],
-                    frequency: float, *, nthread: int = 1, **kw) -> AmplitudeSweep:
-    """Measure the step per cycle at each amplitude (the last is taken as full amplitude)."""
+                    frequency: float, *, nthread: int = 1, timing: Timing | None = None
+                    ) -> AmplitudeSweep:
+    """Measure the step per cycle at each amplitude (the largest is taken as full amplitude).
+
+    ``timing`` is the measurement's (default :class:`stickslip_mj.maps.measure.Timing`'s).
+    """
     res = measure(model, [DriveSetting.single(axis, frequency, a) for a in amplitudes],
-                  nthread=nthread, **kw)
+                  timing=timing or Timing(), nthread=nthread)
     a = np.asarray(amplitudes, float)
-    step = np.array([r.step_per_cycle for r in res])
+    step = res.step_per_cycle
     full = step[np.argmax(a)]
     below = a[np.abs(step) < 0.02 * abs(full)]
     return AmplitudeSweep(axis, frequency, a, step, float(below.max()) if below.size else 0.0)
@@ -180,8 +153,7 @@ class BackSlip:
     step: float  # mean net step per cycle, m (or rad)
 
 
-def back_slip(traj: Trajectory, axis: Axis, frequency: float, t0: float = SOFT_START
-              ) -> BackSlip:
+def back_slip(traj: Trajectory, axis: Axis, frequency: float, t0: float) -> BackSlip:
     """Largest backward excursion along ``axis`` within each complete drive cycle after ``t0``.
 
     Positions are taken in the body frame at ``t0``; a positive value is motion against the
@@ -257,7 +229,7 @@ def superposition_error(model: BuiltModel, first: tuple[Axis, AxisCommand],
     The norm weighs theta by the leg radius (foot arc length), so that the axes compare.
     """
     settings = [DriveSetting((first,)), DriveSetting((second,)), DriveSetting((first, second))]
-    a, b, both = (r.velocity_body for r in measure(model, settings, nthread=nthread))
+    a, b, both = measure(model, settings, nthread=nthread).velocity
     scale = np.array([1.0, 1.0, model.preset.robot.leg_radius])
     expect = a + b
     return float(np.linalg.norm((both - expect) * scale) / np.linalg.norm(expect * scale))

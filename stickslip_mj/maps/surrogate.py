@@ -28,8 +28,9 @@ import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
 from stickslip_mj.errors import UserError
-from stickslip_mj.maps.errormap import ErrorMapResult
+from stickslip_mj.maps.errormap import ErrorMapResult, shipped_errormaps
 from stickslip_mj.physics.drive import AXIS_ORDER
+from stickslip_mj.physics.model import BuiltModel
 
 
 class SurrogateError:
@@ -63,26 +64,18 @@ class SurrogateError:
             self._planes.append((ia, ib, interp, lo, hi))
 
     @classmethod
-    def for_model(cls, built) -> SurrogateError:
+    def for_model(cls, built: BuiltModel) -> SurrogateError:
         """The surrogate from the shipped maps (stickslip_mj/data/errormap_<preset>_<plane>.npz).
 
         Raises:
-            UserError: no shipped map for the preset, or maps measured on other model files
-                (regenerate them with ``stickslip errormap``).
+            UserError: no shipped map for the preset, or a shipped map that is corrupt or was
+                measured on another model (regenerate it with ``stickslip errormap``).
         """
-        from stickslip_mj.maps.calibration import DATA_DIR
-
-        name = built.preset.name
-        paths = sorted(DATA_DIR.glob(f"errormap_{name}_*.npz"))
-        if not paths:
+        maps = shipped_errormaps(built)
+        if not maps:
+            name = built.preset.name
             raise UserError(f"no shipped error map for preset {name!r}; make one with "
                             f"`stickslip errormap --preset {name} --plane xy --grid 11`")
-        maps = [ErrorMapResult.load(p) for p in paths]
-        for p, m in zip(paths, maps, strict=True):
-            if m.provenance.get("model_hash") != built.model_hash:
-                raise UserError(f"error map {p} was measured on other model files; regenerate "
-                                f"it with `stickslip errormap --preset {name} --plane {m.plane}"
-                                f" --grid {len(m.grid_a)} --out DIR` and copy DIR/errormap.npz")
         return cls(maps)
 
     def _axis_line(self, j: int) -> tuple[np.ndarray, np.ndarray]:

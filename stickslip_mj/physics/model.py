@@ -40,11 +40,6 @@ class BuiltModel:
     model_hash: str
     scene: pathlib.Path
 
-    @property
-    def actuator_ids(self) -> np.ndarray:
-        """Actuator ids in CHANNELS order, (6,)."""
-        return np.array([self.model.actuator(n).id for n in CHANNELS])
-
     def qpos_address(self, joint: str) -> int:
         """Address in qpos of a joint, by name."""
         return int(self.model.jnt_qposadr[self.model.joint(joint).id])

@@ -2,16 +2,30 @@
 
 from __future__ import annotations
 
-import json
+import math
 import os
 import pathlib
-import zipfile
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from stickslip_mj.errors import UserError
-from stickslip_mj.files import atomic_path
+from stickslip_mj.fields import (
+    FREQUENCY_MAX,
+    SPEED_MAX,
+    SPIN_MAX,
+    TIME_MAX,
+    TIMESTEP_MAX,
+    VOLTAGE_MAX,
+    Array,
+    Num,
+    Numbers,
+    Records,
+    Schema,
+    Section,
+    Text,
+)
+from stickslip_mj.files import write_npz
+from stickslip_mj.physics.drive import Axis
 
 FORMAT = "stickslip_mj.trajectory"
 VERSION = 1
@@ -96,56 +110,148 @@ class Trajectory:
 
     def save(self, path: str | os.PathLike) -> pathlib.Path:
         """Write to ``path`` (.npz) through a temporary file and a rename."""
-        path = pathlib.Path(path)
         arrays = dict(t=self.t, pose=self.pose, height=self.height,
                       leg_deflection=self.leg_deflection, voltage=self.voltage, quat=self.quat)
         if self.contact_force is not None:
             arrays["contact_force"] = self.contact_force
-        header = dict(format=FORMAT, version=VERSION, meta=self.meta)
-        arrays["header"] = np.array(json.dumps(header))
-        return atomic_savez(path, arrays)
+        return write_npz(path, FORMAT, VERSION, dict(meta=self.meta), arrays)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Trajectory:
-        """Read a trajectory file.
+        """Read a trajectory file, checking every field (see ``SCHEMA``).
 
         Raises:
-            UserError: missing, corrupt, or not a trajectory file.
+            UserError: missing, corrupt or foreign file, or a field of the wrong type, shape or
+                range, or inconsistent with the others; the message names the field.
         """
-        path = pathlib.Path(path)
-        if not path.is_file():
-            raise UserError(f"trajectory file {path} does not exist")
-        try:
-            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
-                header = json.loads(str(z["header"]))
-                if header.get("format") != FORMAT:
-                    raise UserError(f"{path} is not a stickslip_mj trajectory file")
-                if header.get("version") != VERSION:
-                    raise UserError(f"{path} has trajectory format version "
-                                    f"{header.get('version')!r}; this build reads {VERSION}")
-                data = {k: z[k] for k in z.files if k != "header"}
-        except UserError:
-            raise
-        except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as exc:
-            raise UserError(f"trajectory file {path} is corrupt ({type(exc).__name__})") from None
-        n = len(data.get("t", []))
-        shapes = dict(pose=(n, 3), height=(n,), leg_deflection=(n, 6), voltage=(n, 6),
-                      quat=(n, 4))
-        for key, shape in shapes.items():
-            if key not in data or data[key].shape != shape:
-                raise UserError(f"trajectory file {path} is corrupt: field {key!r} missing or "
-                                f"of the wrong shape")
-        if n == 0 or not all(np.isfinite(data[k]).all() for k in ("t", *shapes)):
-            raise UserError(f"trajectory file {path} is corrupt: empty or non-finite samples")
-        return cls(t=data["t"], pose=data["pose"], height=data["height"],
-                   leg_deflection=data["leg_deflection"], voltage=data["voltage"],
-                   quat=data["quat"], contact_force=data.get("contact_force"),
-                   meta=header.get("meta", {}))
+        data = SCHEMA.read(path)
+        a = data.arrays
+        return cls(t=a["t"], pose=a["pose"], height=a["height"],
+                   leg_deflection=a["leg_deflection"], voltage=a["voltage"], quat=a["quat"],
+                   contact_force=a.get("contact_force"), meta=data.header["meta"])
 
 
-def atomic_savez(path: pathlib.Path, arrays: dict[str, np.ndarray]) -> pathlib.Path:
-    """np.savez_compressed to a temporary file in the target folder, then rename onto ``path``."""
-    path = pathlib.Path(path)
-    with atomic_path(path) as tmp, open(tmp, "wb") as f:
-        np.savez_compressed(f, **arrays)
-    return path
+# Bounds of what a recorded episode can hold (corruption, not physics, beyond them).
+# Position on the plate: the scene's glass plate is 0.2 m wide; 1 m is beyond any world.
+POSITION_MAX = 1.0
+# Unwrapped heading: at most SPIN_MAX for TIME_MAX from a start in (-pi, pi].
+HEADING_MAX = SPIN_MAX * TIME_MAX + math.pi
+# Platform centre height above the plate: it rests at ~15.5 mm (tube and foot) and the simulation
+# refuses 1 mm of lift (physics.sim.MAX_LIFT); no tube-legged robot of this class stands 1 m tall.
+HEIGHT_MAX = 1.0
+# Tube tip deflection: the stroke at the rated 150 V is ~11 um; 1 mm is ~90 times that.
+DEFLECTION_MAX = 1e-3
+# Foot contact force: the robot weighs 0.29 N; 100 N would compress a foot by 0.12 mm (normal
+# stiffness ~8.4e5 N/m, static compression 0.1 um). The normal component is never negative.
+FORCE_MAX = 100.0
+# MuJoCo renormalises the free joint's quaternion every step, so a recorded one has unit norm to
+# rounding (~1e-15); 1e-6 refuses any damaged value without resting on the rounding.
+QUAT_NORM_TOL = 1e-6
+# The recorded heading is yaw_from_quat(quat) unwrapped by multiples of 2 pi: equal to rounding,
+# ~1e-16 |theta| (|theta| <= HEADING_MAX).
+HEADING_TOL = 1e-9
+# Sample times are integer step counts times the timestep: the spacing equals
+# record_every * timestep to rounding (~1e-16 * t / spacing, < 1e-9 for any t <= TIME_MAX at
+# the 2 us timestep), so 1e-6 relative refuses a broken clock only.
+SPACING_RTOL = 1e-6
+
+_POINT = Numbers("center", (2,), -POSITION_MAX, POSITION_MAX, "m")
+_RADIUS = Num("radius", 0, POSITION_MAX, "m", lo_open=True)
+_SPEEDS = (SPEED_MAX, SPEED_MAX, SPIN_MAX)
+_POSE = (POSITION_MAX, POSITION_MAX, HEADING_MAX)
+
+# What the package writes into ``meta`` (physics.sim.Recorder, the drive command, the closed-loop
+# episodes), each checked where present; the first four are always written. Other keys pass.
+META = Section("meta", (
+    Text("preset"),
+    Text("model_hash"),
+    Num("timestep", 0, TIMESTEP_MAX, "s", lo_open=True),
+    Num("record_every", 1, None, integer=True),
+    Text("kind", choices=("open-loop", "closed-loop"), required=False),
+    Num("soft_start", 0, TIME_MAX, "s", required=False),
+    Num("control_period", 0, TIME_MAX, "s", lo_open=True, required=False),
+    Text("axis", choices=tuple(a.value for a in Axis), required=False),
+    Num("direction", integer=True, choices=(-1, 1), required=False),
+    Num("frequency", 0, FREQUENCY_MAX, "Hz", required=False),
+    Num("amplitude", 0, VOLTAGE_MAX, "V", required=False),
+    # the world the renderer draws (viz.render.World.from_meta)
+    Section("world", (Section("workspace", (_POINT, _RADIUS), required=False, nullable=True),
+                      Records("obstacles", (_POINT, _RADIUS), required=False),
+                      Num("robot_radius", 0, POSITION_MAX, "m", lo_open=True, required=False)),
+            required=False),
+    Numbers("goal", (3,), tuple(-v for v in _POSE), _POSE, ("m", "m", "rad"), required=False),
+    Text("controller", required=False),
+    Text("scenario", required=False),
+    Numbers("u_max", (3,), 0, _SPEEDS, ("m/s", "m/s", "rad/s"), required=False),
+    Text("u_max_source", required=False),
+))
+
+
+def _unit_quaternions(header: dict, a: dict) -> str | None:
+    norm = np.linalg.norm(a["quat"], axis=1)
+    i = int(np.argmax(np.abs(norm - 1.0)))
+    if abs(norm[i] - 1.0) > QUAT_NORM_TOL:
+        return (f"array 'quat' row {i} has norm {norm[i]:.9g}; orientations are unit "
+                f"quaternions (norm 1 to {QUAT_NORM_TOL:g})")
+    return None
+
+
+def _heading_from_quat(header: dict, a: dict) -> str | None:
+    th = a["pose"][:, 2]
+    d = np.abs(np.angle(np.exp(1j * (th - yaw_from_quat(a["quat"])))))
+    bad = np.flatnonzero(d > HEADING_TOL + 1e-15 * np.abs(th))
+    if bad.size:
+        i = int(bad[0])
+        return (f"array 'pose' heading {th[i]:.6g} rad at row {i} disagrees with the yaw of "
+                f"'quat' there by {d[i]:.3g} rad")
+    return None
+
+
+def _sampling(header: dict, a: dict) -> str | None:
+    meta, t = header["meta"], a["t"]
+    spacing = meta["timestep"] * meta["record_every"]
+    if len(t) > 1:
+        dev = np.abs(np.diff(t) / spacing - 1.0)
+        i = int(np.argmax(dev))
+        if dev[i] > SPACING_RTOL:
+            return (f"array 't' steps by {t[i + 1] - t[i]:.6g} s at [{i}]; meta.record_every * "
+                    f"meta.timestep = {spacing:.6g} s")
+    if "control_period" in meta:
+        k = meta["control_period"] / spacing
+        if round(k) < 1 or abs(k - round(k)) > SPACING_RTOL * k:
+            return (f"header field meta.control_period = {meta['control_period']:.6g} s is not a "
+                    f"multiple of meta.record_every * meta.timestep = {spacing:.6g} s")
+    return None
+
+
+def _speeds(header: dict, a: dict) -> str | None:
+    t, pose = a["t"], a["pose"]
+    if len(t) < 2:
+        return None
+    dt = np.diff(t)
+    speed = np.hypot(*np.diff(pose[:, :2], axis=0).T) / dt
+    spin = np.abs(np.diff(pose[:, 2])) / dt
+    for name, v, vmax, unit in (("speed", speed, SPEED_MAX, "m/s"),
+                                ("rotation rate", spin, SPIN_MAX, "rad/s")):
+        i = int(np.argmax(v))
+        if v[i] > vmax:
+            return (f"array 'pose' implies a body {name} of {v[i]:.3g} {unit} between rows {i} "
+                    f"and {i + 1}; at most {vmax:g} {unit} is physical")
+    return None
+
+
+SCHEMA = Schema(
+    what="trajectory file", format=FORMAT, version=VERSION, fields=(META,),
+    arrays=(
+        Array("t", ("n",), 0, TIME_MAX, "s", increasing=True),
+        Array("pose", ("n", 3), tuple(-v for v in _POSE), _POSE, ("m", "m", "rad")),
+        Array("height", ("n",), 0, HEIGHT_MAX, "m"),
+        Array("leg_deflection", ("n", 6), -DEFLECTION_MAX, DEFLECTION_MAX, "m"),
+        Array("voltage", ("n", 6), -VOLTAGE_MAX, VOLTAGE_MAX, "V"),
+        Array("quat", ("n", 4), -1.0, 1.0),
+        Array("contact_force", ("n", 3, 3), (0.0, -FORCE_MAX, -FORCE_MAX), FORCE_MAX, "N",
+              required=False),
+    ),
+    minimum={"n": 1},
+    checks=(_unit_quaternions, _heading_from_quat, _sampling, _speeds),
+)

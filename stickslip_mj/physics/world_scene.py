@@ -17,6 +17,7 @@ import pathlib
 import mujoco
 import numpy as np
 
+from controllers import SphereWorld
 from stickslip_mj.errors import UserError
 from stickslip_mj.physics.model import (
     SCENE_XML,
@@ -33,15 +34,15 @@ OBSTACLE_HEIGHT = 0.010  # m, tall enough to meet the platform (centre 15.5 mm u
 BUMPER_GROUP = 2  # contype/conaffinity bit of the bumper / obstacle pair
 
 
-def _disc_list(world) -> tuple[tuple[float, float, float], tuple[list]]:
+def _disc_list(world: SphereWorld) -> tuple[tuple[float, float, float], tuple[list]]:
     ws = world.workspace
     obstacles = [(float(o.center[0]), float(o.center[1]), float(o.radius))
                  for o in world.obstacles]
     return (float(ws.center[0]), float(ws.center[1]), float(ws.radius)), obstacles
 
 
-def add_world(spec: mujoco.MjSpec, preset: Preset, world, *, obstacle_kind: str = "disc"
-              ) -> None:
+def add_world(spec: mujoco.MjSpec, preset: Preset, world: SphereWorld, *,
+              obstacle_kind: str = "disc") -> None:
     """Add the bumper, the obstacles and the boundary of ``world`` (a controllers.SphereWorld)."""
     robot = preset.robot
     plat = spec.body("platform")
@@ -135,7 +136,7 @@ def _add_robot_replica(spec: mujoco.MjSpec, body, preset: Preset, radius: float)
     _collides_with_bumper(disc)
 
 
-def build_navigation_model(preset: Preset | str, world, *, obstacle_kind: str = "disc",
+def build_navigation_model(preset: Preset | str, world: SphereWorld, *, obstacle_kind: str = "disc",
                            scene: pathlib.Path = SCENE_XML) -> BuiltModel:
     """Compile the scene with a preset and a sphere world's obstacles and boundary.
 

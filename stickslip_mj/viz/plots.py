@@ -55,23 +55,6 @@ def plot_heading(trajs: Mapping[str, Trajectory], ax: Axes | None = None) -> lis
     return artists
 
 
-def plot_cycle_detail(tr: Trajectory, axis_index: int, t0: float, t1: float,
-                      ax: Axes | None = None) -> list:
-    """Body position along one axis and the tube deflections over a few drive cycles, um."""
-    ax = new_axes(ax)
-    w = tr.window(t0, t1)
-    x = (w.pose[:, axis_index] - w.pose[0, axis_index]) * 1e6
-    artists = [ax.plot((w.t - t0) * 1e3, x, label="body")[0]]
-    for j in range(0, 6, 2):
-        artists.append(ax.plot((w.t - t0) * 1e3, w.leg_deflection[:, j] * 1e6, lw=0.8,
-                               alpha=0.7, label=f"leg{j // 2} radial tip")[0])
-    ax.set_xlabel("t [ms]")
-    ax.set_ylabel("[um]")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="small")
-    return artists
-
-
 def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 130) -> pathlib.Path:
     """Write a figure through a temporary file and a rename."""
     path = pathlib.Path(path)

@@ -10,7 +10,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from controllers import KinematicResult, SphereWorld
+from controllers import NavigationResult, SphereWorld
 
 MM = 1e3  # plots use millimetres
 
@@ -49,7 +49,7 @@ def plot_world(world: SphereWorld, *, ax: Axes | None = None) -> dict[str, list[
 
 
 def plot_trajectory(
-    world: SphereWorld, result: KinematicResult, *, ax: Axes | None = None, title: str = ""
+    world: SphereWorld, result: NavigationResult, *, ax: Axes | None = None, title: str = ""
 ) -> dict[str, Any]:
     """Fig. 5: the reference point's path in the world, with start and goal.
 
@@ -58,7 +58,7 @@ def plot_trajectory(
     """
     ax = _axes(ax)
     out: dict[str, Any] = {"world": plot_world(world, ax=ax)}
-    p = result.q[:, :2] * MM
+    p = result.pose[:, :2] * MM
     (out["path"],) = ax.plot(p[:, 0], p[:, 1], lw=1.0, color="C0")
     (out["start"],) = ax.plot(p[0, 0], p[0, 1], "o", color="C2", label="start")
     (out["end"],) = ax.plot(p[-1, 0], p[-1, 1], "x", color="C3", label="end")
@@ -66,7 +66,7 @@ def plot_trajectory(
     return out
 
 
-def plot_distance(result: KinematicResult, *, ax: Axes | None = None, title: str = "") -> Any:
+def plot_distance(result: NavigationResult, *, ax: Axes | None = None, title: str = "") -> Any:
     """Fig. 6: log10 of the distance to the goal (m) against time (s); returns the Line2D."""
     ax = _axes(ax)
     with np.errstate(divide="ignore"):
@@ -80,7 +80,7 @@ def plot_distance(result: KinematicResult, *, ax: Axes | None = None, title: str
 
 
 def plot_actuations(
-    result: KinematicResult, *, ax: Axes | None = None, title: str = ""
+    result: NavigationResult, *, ax: Axes | None = None, title: str = ""
 ) -> dict[str, Any]:
     """Fig. 7: requested body velocities; u_x, u_y in mm/s (left), u_theta in rad/s (right).
 
@@ -101,7 +101,7 @@ def plot_actuations(
 
 
 def navigation_figures(
-    world: SphereWorld, results: Mapping[str, KinematicResult]
+    world: SphereWorld, results: Mapping[str, NavigationResult]
 ) -> dict[str, Figure]:
     """Figs. 5, 6, 7 with one panel per labelled result (e.g. whole-space and favoured).
 

@@ -238,16 +238,39 @@ def replay_model(traj: Trajectory) -> tuple[BuiltModel, bool]:
     return built, traj.meta.get("model_hash") == built.model_hash
 
 
-def set_state(built: BuiltModel, data: mujoco.MjData, traj: Trajectory, index: int) -> None:
-    """Put sample ``index`` of ``traj`` into ``data.qpos`` and compute the kinematics."""
-    m = built.model
+def sample_qpos(built: BuiltModel, traj: Trajectory, index: int) -> np.ndarray:
+    """The qpos (nq,) of sample ``index`` of ``traj``.
+
+    The platform's free joint from the pose, height and quaternion, the legs from the
+    deflections; any other coordinate at the model's ``qpos0``.
+    """
+    q = built.model.qpos0.copy()
     root = built.qpos_address("root")
-    data.qpos[root:root + 3] = (*traj.pose[index, :2], traj.height[index])
-    data.qpos[root + 3:root + 7] = traj.quat[index]
+    q[root:root + 3] = (*traj.pose[index, :2], traj.height[index])
+    q[root + 3:root + 7] = traj.quat[index]
     for k, name in enumerate(CHANNELS):
-        data.qpos[built.qpos_address(name)] = traj.leg_deflection[index, k]
-    mujoco.mj_kinematics(m, data)
-    mujoco.mj_camlight(m, data)
+        q[built.qpos_address(name)] = traj.leg_deflection[index, k]
+    return q
+
+
+def set_qpos(built: BuiltModel, data: mujoco.MjData, qpos: np.ndarray) -> None:
+    """Put a state ``qpos`` (nq,) into ``data`` and compute the kinematics (what is drawn).
+
+    Raises:
+        UserError: qpos is not the model's (nq,) vector.
+    """
+    q = np.asarray(qpos, float)
+    if q.shape != (built.model.nq,):
+        raise UserError(f"qpos must have the model's {built.model.nq} coordinates, got shape "
+                        f"{q.shape}")
+    data.qpos[:] = q
+    mujoco.mj_kinematics(built.model, data)
+    mujoco.mj_camlight(built.model, data)
+
+
+def set_state(built: BuiltModel, data: mujoco.MjData, traj: Trajectory, index: int) -> None:
+    """Put sample ``index`` of ``traj`` into ``data`` and compute the kinematics."""
+    set_qpos(built, data, sample_qpos(built, traj, index))
 
 
 def led_positions(built: BuiltModel, traj: Trajectory, index: int) -> np.ndarray:
@@ -291,23 +314,32 @@ def _egl_context(width: int, height: int):
 
 
 class Renderer:
-    """Offscreen EGL renderer of one trajectory, with its trail, world and scale bar.
+    """Offscreen EGL renderer of a model's states, with the world, a trail and a scale bar.
+
+    :meth:`render_state` draws any state (qpos); :meth:`render` replays a trajectory's sample
+    through it, with the path so far.
 
     Args:
-        traj: the trajectory to replay.
+        traj: the trajectory to replay, or None to render states only (then ``view`` and
+            ``built`` are needed).
         camera: "top" or "oblique" (framed by :func:`frame_camera`), ignored when ``view`` is set.
         width, height: image size, px (1..MAX_SIZE).
         view: an explicit camera view.
         built: the model to replay into (default: rebuilt from the meta).
+
+    Raises:
+        UserError: bad size or camera, or no trajectory and no view or model.
     """
 
-    def __init__(self, traj: Trajectory, *, camera: str = "top", width: int = 640,
+    def __init__(self, traj: Trajectory | None, *, camera: str = "top", width: int = 640,
                  height: int = 480, view: CameraView | None = None,
                  built: BuiltModel | None = None):
         check_size(width, height)
+        if traj is None and (view is None or built is None):
+            raise UserError("a Renderer without a trajectory needs an explicit view and model")
         self.traj = traj
         self.built, self.hash_matches = (built, True) if built is not None else replay_model(traj)
-        self.world = World.from_meta(traj.meta)
+        self.world = World.from_meta(traj.meta) if traj is not None else None
         self.view = view or frame_camera(traj, camera=camera, width=width, height=height,
                                          world=self.world)
         self.width, self.height = int(width), int(height)
@@ -342,22 +374,48 @@ class Renderer:
         start = self.projection.unproject_to_plane(
             np.array([0.05 * self.width, 0.86 * self.height]), z=self.line_width)
         self.bar = np.array([start, start + [self.bar_length, 0.0, 0.0]])
-        self._trail_idx = _trail_indices(traj.pose[:, :2], step=0.6 * self.line_width)
+        self._trail_idx = (None if traj is None else
+                           _trail_indices(traj.pose[:, :2], step=0.6 * self.line_width))
+
+    def set_state(self, qpos: np.ndarray) -> None:
+        """Put the state ``qpos`` (the model's (nq,) vector) into the renderer's data."""
+        set_qpos(self.built, self.data, qpos)
+
+    def render_state(self, qpos: np.ndarray, *, overlay: bool = False) -> np.ndarray:
+        """Image of the model at state ``qpos`` (nq,), (height, width, 3) uint8, top row first.
+
+        Without a trail; the world (from the trajectory's meta, if any) and the scale bar are
+        drawn, and with ``overlay`` the scale bar's length is written.
+        """
+        self.set_state(qpos)
+        return self._draw(-1, overlay=overlay)
 
     def render(self, index: int, *, trail: bool = True, overlay: bool = False) -> np.ndarray:
-        """Image of sample ``index``, (height, width, 3) uint8, top row first."""
-        set_state(self.built, self.data, self.traj, index)
+        """Image of sample ``index`` of the trajectory, (height, width, 3) uint8, top row first.
+
+        With ``trail`` the path up to the sample is drawn; with ``overlay`` the scale bar's
+        length and the sample's time are written.
+        """
+        if self.traj is None:
+            raise UserError("this Renderer has no trajectory: use render_state(qpos)")
+        self.set_state(sample_qpos(self.built, self.traj, index))
+        return self._draw(index if trail else -1, overlay=overlay,
+                          time=float(self.traj.t[index]))
+
+    def _draw(self, upto: int, *, overlay: bool, time: float | None = None) -> np.ndarray:
+        """Render the state in ``self.data``, the trail up to sample ``upto`` (-1: none)."""
         mujoco.mjv_updateScene(self.model, self.data, self.option, None, self.camera,
                                mujoco.mjtCatBit.mjCAT_ALL, self.scene)
-        self._decorate(index if trail else -1)
+        self._decorate(upto)
         self._gl.make_current()
         mujoco.mjr_render(self._rect, self.scene, self._ctx)
         if overlay:
             label = f"{self.bar_length * 1e3:g} mm"
             mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_BOTTOMLEFT,
                                self._rect, label, "", self._ctx)
-            mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_TOPLEFT,
-                               self._rect, f"t = {self.traj.t[index]:.4g} s", "", self._ctx)
+            if time is not None:
+                mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_TOPLEFT,
+                                   self._rect, f"t = {time:.4g} s", "", self._ctx)
         mujoco.mjr_readPixels(self._buf, None, self._rect, self._ctx)
         return np.flipud(self._buf).copy()
 

@@ -1,0 +1,186 @@
+"""Checks of the commands' arguments: numbers with physical bounds, integers, output paths.
+
+Every command checks all of its arguments here before it builds a model, simulates or writes
+anything; each refusal is a :class:`~stickslip_mj.errors.UserError` whose one line names the
+option, the value given and what is accepted. The bounds are listed in the README ("Refusals and
+exit statuses").
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import pathlib
+
+from stickslip_mj.errors import UserError
+
+MIN_STEPS_PER_CYCLE = 20
+"""Timesteps a drive cycle must span at least: the sawtooth's ramp and flyback need them."""
+
+MAX_SEED = 2**63 - 1
+"""Largest seed (an int64, as the files record it)."""
+
+MAX_THREADS = 256
+"""Most worker threads a command may ask for (more than simulations or cores buy nothing)."""
+
+
+def _shown(value: object) -> str:
+    return repr(value) if isinstance(value, str) else f"{value!r}"
+
+
+def number(flag: str, value: float | str, *, low: float = -math.inf, high: float = math.inf,
+           low_open: bool = False, unit: str = "", why: str = "") -> float:
+    """A finite number within ``[low, high]`` (``(low, high]`` with ``low_open``).
+
+    Args:
+        flag: The option's name as the user typed it, e.g. ``"--duration"``.
+        value: The parsed value (a float) or its text.
+        low: Smallest accepted value.
+        high: Largest accepted value.
+        low_open: Refuse ``low`` itself.
+        unit: Unit for the message, e.g. ``"s"``.
+        why: Where a bound comes from, for the message (e.g. ``"one drive cycle at 800 Hz"``).
+
+    Returns:
+        The value as a float.
+
+    Raises:
+        UserError: Not a number, not finite, or out of bounds.
+    """
+    try:
+        v = float(value)
+    except (TypeError, ValueError, OverflowError):
+        v = math.nan
+    ok = math.isfinite(v) and (v > low if low_open else v >= low) and v <= high
+    if not ok:
+        raise UserError(f"{flag} {_shown(value)}{' ' + unit if unit else ''} is not accepted; "
+                        f"give {_range(low, high, low_open, unit)}"
+                        + (f" ({why})" if why else ""))
+    return v
+
+
+def _range(low: float, high: float, low_open: bool, unit: str) -> str:
+    u = f" {unit}" if unit else ""
+    if math.isfinite(low) and math.isfinite(high):
+        if low_open:
+            return f"a finite value > {low:g} and <= {high:g}{u}"
+        return f"a finite value from {low:g} to {high:g}{u}"
+    if math.isfinite(low):
+        return f"a finite value {'>' if low_open else '>='} {low:g}{u}"
+    if math.isfinite(high):
+        return f"a finite value <= {high:g}{u}"
+    return "a finite number"
+
+
+def integer(flag: str, value: int | str, *, low: int, high: int) -> int:
+    """An integer within ``[low, high]``.
+
+    Raises:
+        UserError: Not an integer (``2.5``, ``nan``, text) or out of bounds.
+    """
+    if isinstance(value, bool):
+        v = None
+    elif isinstance(value, int):
+        v = value
+    else:
+        try:
+            f = float(value)
+            v = int(f) if math.isfinite(f) and f == int(f) else None
+        except (TypeError, ValueError, OverflowError):
+            v = None
+    if v is None or not low <= v <= high:
+        raise UserError(f"{flag} {_shown(value)} is not accepted; give an integer from {low} to "
+                        f"{high}")
+    return v
+
+
+def seed(flag: str, value: int) -> int:
+    """A random seed, 0..:data:`MAX_SEED`."""
+    return integer(flag, value, low=0, high=MAX_SEED)
+
+
+def threads(flag: str, value: int) -> int:
+    """A worker-thread count: 0 (all cores) to :data:`MAX_THREADS`."""
+    return integer(flag, value, low=0, high=MAX_THREADS)
+
+
+def _creatable(flag: str, path: pathlib.Path) -> None:
+    """Refuse a path whose nearest existing ancestor is not a writable folder."""
+    folder = path.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        raise UserError(f"{flag} {str(path)!r}: {str(folder)!r} is a file, not a folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise UserError(f"{flag} {str(path)!r}: cannot write in {str(folder)!r} (permission "
+                        f"denied)")
+
+
+def output_file(flag: str, path: str | os.PathLike, *, suffix: str | None = None
+                ) -> pathlib.Path:
+    """A file the command will write: not an existing folder, in a folder it can write.
+
+    Args:
+        flag: The option's name, e.g. ``"--out"``.
+        path: The path given.
+        suffix: The required ending, e.g. ``".npz"``.
+
+    Raises:
+        UserError: Empty, wrong suffix, an existing folder, or an unwritable place.
+    """
+    text = os.fspath(path)
+    if not text.strip():
+        raise UserError(f"{flag} {text!r}: give a file name")
+    p = pathlib.Path(text)
+    if suffix and p.suffix != suffix:
+        raise UserError(f"{flag} {text!r}: give a file name ending in {suffix}")
+    if p.is_dir():
+        raise UserError(f"{flag} {text!r} is an existing folder; give a file name")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise UserError(f"{flag} {text!r}: the file cannot be overwritten (permission denied)")
+    _creatable(flag, p)
+    return p
+
+
+def output_dir(flag: str, path: str | os.PathLike) -> pathlib.Path:
+    """A folder the command will write into: not an existing file, creatable or writable.
+
+    Raises:
+        UserError: Empty, an existing file, or an unwritable place.
+    """
+    text = os.fspath(path)
+    if not text.strip():
+        raise UserError(f"{flag} {text!r}: give a folder")
+    p = pathlib.Path(text)
+    if p.exists() and not p.is_dir():
+        raise UserError(f"{flag} {text!r} is an existing file; give a folder")
+    if p.is_dir():
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise UserError(f"{flag} {text!r}: cannot write in this folder (permission denied)")
+    else:
+        _creatable(flag, p)
+    return p
+
+
+def drive_frequency(flag: str, frequency: float, *, timestep: float, duration: float) -> float:
+    """A stepping frequency the timestep resolves and the measured duration holds a cycle of.
+
+    Args:
+        flag: The option's name.
+        frequency: Hz.
+        timestep: The model's timestep, s: a cycle must span :data:`MIN_STEPS_PER_CYCLE` of them.
+        duration: The measured time, s (already checked finite and > 0): it must hold one cycle.
+
+    Raises:
+        UserError: Non-finite, above ``1 / (MIN_STEPS_PER_CYCLE * timestep)``, or below
+            ``1 / duration``.
+    """
+    high = 1.0 / (MIN_STEPS_PER_CYCLE * timestep)
+    low = 1.0 / duration
+    if low > high:
+        raise UserError(f"--duration {duration!r} s is not accepted; give at least "
+                        f"{MIN_STEPS_PER_CYCLE * timestep:g} s (one drive cycle of "
+                        f"{MIN_STEPS_PER_CYCLE} timesteps of {timestep:g} s)")
+    return number(flag, frequency, low=low, high=high, unit="Hz",
+                  why=f"at most 1/({MIN_STEPS_PER_CYCLE} timesteps of {timestep:g} s); at least "
+                      f"one cycle in the measured {duration:g} s")
