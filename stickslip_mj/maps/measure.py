@@ -38,11 +38,15 @@ class Timing:
     The defaults are those the shipped inverse maps were calibrated with (their header records
     them). The soft start raises amplitude and frequency over 30 ms so that the body is not asked
     for more than friction can give; the body, accelerated by friction alone (at most
-    mu*g = 1.5 m/s^2, less while the feet slip part of each cycle), then needs about 40 ms more
-    to reach its steady speed at the top of the band (measured at 1200 Hz, nominal robot: the
-    20 ms means after the soft start read 21.8, 27.4, 28.1, 28.1 mm/s, so the second one is
-    still 2.5% low). The 40 ms window holds whole cycles of the slowest stepping axis, at least
-    two at the lowest calibrated frequency (50 Hz).
+    mu*g = 1.5 m/s^2, less while the feet slip part of each cycle), then needs time to reach
+    its steady speed. The 40 ms settling was chosen on an earlier model, whose 20 ms means after
+    the soft start read 21.8, 27.4, 28.1, 28.1 mm/s at 1200 Hz. Measured on the current nominal
+    robot: below the rocking regime the speed is steady from the end of the soft start (300 Hz:
+    6.74, 6.79, 6.84, 6.77 mm/s), but at 1200 Hz it is still rising through the window (15.96,
+    16.70, 20.01, 24.35, then ~27-28 mm/s from 110 ms), so the maps' top-of-band speeds are
+    those of this 110 ms run. Changing these defaults means regenerating the shipped maps. The
+    40 ms window holds whole cycles of the slowest stepping axis, at least two at the lowest
+    calibrated frequency (50 Hz).
 
     Attributes:
         soft_start: amplitude and frequency ramp, s (>= 0).
