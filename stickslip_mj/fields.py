@@ -81,6 +81,15 @@ def _interval(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool,
     return "any finite value"
 
 
+def _out_of_range(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool,
+                  unit: str) -> str:
+    """The refusal: 'is out of range (0, 150] V', or one-sided 'is out of range (give >= 0 s)'."""
+    rng = _interval(lo, hi, lo_open, hi_open, unit)
+    if lo is not None and hi is not None:
+        return f"is out of range {rng}"
+    return f"is out of range (give {rng})"
+
+
 def _outside(v: float, lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> bool:
     return ((lo is not None and (v <= lo if lo_open else v < lo))
             or (hi is not None and (v >= hi if hi_open else v > hi)))
@@ -100,15 +109,19 @@ def _number_problem(value: Any, *, integer: bool, lo: float | None, hi: float | 
         accepted += f" in {rng}" if lo is not None and hi is not None else f" {rng}"
     if isinstance(value, bool) or not isinstance(value, int if integer else (int, float)):
         return f"is not {'an integer' if integer else 'a number'}; give {accepted}"
-    if not math.isfinite(value):
+    try:
+        finite = math.isfinite(value)
+    except OverflowError:  # a JSON integer beyond the float range
+        finite = False
+    if not finite:
         return f"is not finite; give {accepted}"
     if _outside(value, lo, hi, lo_open, hi_open):
-        return f"is out of range {_interval(lo, hi, lo_open, hi_open, unit)}"
+        return _out_of_range(lo, hi, lo_open, hi_open, unit)
     return None
 
 
 class _Field:
-    """A header field: looked up in its JSON object, then checked by ``problem``."""
+    """A header field: looked up in its JSON object, then checked by ``_problem``."""
 
     key: str
     required: bool
@@ -156,7 +169,7 @@ class Num(_Field):
     def _problem(self, value: Any, name: str, ctx: _Context) -> str | None:
         why = _number_problem(value, integer=self.integer, lo=self.lo, hi=self.hi,
                               lo_open=self.lo_open, hi_open=self.hi_open, unit=self.unit)
-        if why is None and self.choices is not None and value not in self.choices:
+        if self.choices is not None and (why is not None or value not in self.choices):
             why = f"is not one of {', '.join(map(_show, self.choices))}"
         if why is not None:
             return f"header field {name} = {_show(value)} {why}"
@@ -360,10 +373,9 @@ class Array:
             if out.any():
                 idx = tuple(int(i) for i in np.argwhere(out)[0])
                 j = idx[-1] if idx else 0
-                rng = _interval(_at(self.lo, j), _at(self.hi, j), False, False,
-                                _at(self.unit, j))
-                return f"{lead} value {_show(float(a[idx]))} at {list(idx)} is out of range " \
-                       f"{rng}", None
+                why = _out_of_range(_at(self.lo, j), _at(self.hi, j), False, False,
+                                    _at(self.unit, j))
+                return f"{lead} value {_show(float(a[idx]))} at {list(idx)} {why}", None
         if self.increasing and a.ndim == 1 and a.size > 1:
             step = np.diff(a)
             if not np.all(step > 0):

@@ -8,6 +8,7 @@ must be refused with a UserError whose one-line message names the file and the f
 
 import json
 import pathlib
+import re
 
 import numpy as np
 import pytest
@@ -325,8 +326,6 @@ def test_inverse_map_ranges(tmp_path, as_built):
 
 
 def _re(text: str) -> str:
-    import re
-
     return re.escape(text)
 
 
@@ -368,7 +367,7 @@ def test_trajectory_consistency(sources, tmp_path):
     t[5:] += 1e-6  # a clock jump
     cases.append((dict(t=t), "array 't' steps by"))
     q = arrays["quat"].copy()
-    q[3] *= 1.01
+    q[3] *= 0.99
     cases.append((dict(quat=q), "array 'quat' row 3 has norm"))
     pose = arrays["pose"].copy()
     pose[4:, 2] += 0.1
@@ -404,7 +403,7 @@ def test_error_map_consistency(tmp_path, as_built):
             (dict(axis_requested=ax), header, "array 'axis_requested' row 0"),
             (dict(c_scaled=cs), header, "header field constraint.c_scaled"),
             ({}, {**header, "constraint": con}, "array 'c' column 1 (y)"),
-            ({}, {**header, "plane": "xy"}, "array 'grid_b' reaches |u_y| = 3.44 m/s"),
+            ({}, {**header, "plane": "xy"}, "array 'grid_b' reaches |u_y| = 3.44532 m/s"),
     ):
         path = _write(tmp_path / "e.npz", head, {**arrays, **change})
         with pytest.raises(UserError, match=_re(expect)):
@@ -461,7 +460,8 @@ def test_schema_dimensions_and_messages(tmp_path):
     assert check(dict(n=3, gain=0.5), ok).arrays["x"].dtype == np.float64
     for header, arrays, expect in (
             (dict(n=3, gain=0), ok, "header field gain = 0 is out of range (0, 1] V"),
-            (dict(n=3.0, gain=1), ok, "header field n = 3 is not an integer"),
+            (dict(n=3.0, gain=1), ok, "header field n = 3 is not an integer; give an integer in "
+                                       "[2, 10]"),
             (dict(n=1, gain=1), ok, "header field n = 1 is out of range [2, 10]"),
             (dict(gain=1), ok, "header field n is missing"),
             (dict(n=4, gain=1), ok, "array 'x' has shape (3,); expected (n,) with n = 4 "

@@ -371,9 +371,12 @@ def _check_constraint(h: dict, a: dict) -> str | None:
     con = h["constraint"]
     for key in ("u_max", "c", "c_scaled"):
         head = np.array(con[key], dtype=float)  # JSON null (no bound) reads as NaN
-        if not np.array_equal(head, a[key], equal_nan=True):
-            return (f"header field constraint.{key} = {con[key]!r} disagrees with array "
-                    f"{key!r} = {a[key].tolist()}")
+        differ = ~((head == a[key]) | (np.isnan(head) & np.isnan(a[key])))
+        if differ.any():
+            idx = tuple(int(i) for i in np.argwhere(differ)[0])
+            at = "".join(f"[{i}]" for i in idx)
+            return (f"header field constraint.{key}{at} = {head[idx]:.6g} disagrees with array "
+                    f"{key!r} {list(idx)} = {a[key][idx]:.6g}")
     sc = scale_vector(float(con["length_scale"]))
     for j, axis in enumerate(AXIS_ORDER):
         exists = con["exists"][j]
