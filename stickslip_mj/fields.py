@@ -11,8 +11,10 @@ out of range (0, 150] V``.
 
 from __future__ import annotations
 
+import json
 import math
 import os
+import pathlib
 import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -21,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from stickslip_mj.errors import UserError
-from stickslip_mj.files import NpzData, read_npz
+from stickslip_mj.files import NpzData, read_npz, write_npz
 
 # Physical bounds shared by every file type (each file type adds its own).
 # Body speed: stick-slip drives this robot at up to ~30 mm/s (the top of the calibrated band);
@@ -469,6 +471,21 @@ class Schema:
             if why is not None:
                 raise refuse(why)
         return NpzData(data.path, data.header, arrays)
+
+    def write(self, path: str | os.PathLike, header: Mapping[str, Any],
+              arrays: Mapping[str, np.ndarray]) -> pathlib.Path:
+        """Check ``header`` and ``arrays`` as :meth:`read` would, then :func:`write_npz` them.
+
+        A file this project writes is one it reads back: a value :meth:`validate` would refuse
+        is refused before anything is written.
+
+        Raises:
+            UserError: as :meth:`validate`, naming the field.
+        """
+        head = json.loads(json.dumps(dict(header, format=self.format, version=self.version)))
+        self.validate(NpzData(pathlib.Path(path), head, {k: np.asarray(v)
+                                                         for k, v in arrays.items()}))
+        return write_npz(path, self.format, self.version, header, arrays)
 
     def read(self, path: str | os.PathLike, *, hint: str | None = None) -> NpzData:
         """:func:`read_npz` of this file type, then :meth:`validate`.

@@ -54,7 +54,7 @@ from stickslip_mj.fields import (
     Text,
 )
 from stickslip_mj.files import check_provenance, shipped, write_npz
-from stickslip_mj.maps.measure import Timing, measure
+from stickslip_mj.maps.measure import Measured, Timing, measure
 from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, validate_stepping
 from stickslip_mj.physics.model import BuiltModel
 from stickslip_mj.physics.params import INTEGRATORS
@@ -107,7 +107,8 @@ class Calibration:
 
 def calibrate(built: BuiltModel, *, grid: int = DEFAULT_GRID, amplitude: float | None = None,
               timing: Timing | None = None, nthread: int = 0,
-              progress: Callable[[float], None] | None = None) -> InverseMap:
+              progress: Callable[[float], None] | None = None,
+              measurer: Callable[..., Measured] = measure) -> InverseMap:
     """Measure the six half-directions on ``built`` and build the inverse map.
 
     Args:
@@ -118,21 +119,28 @@ def calibrate(built: BuiltModel, *, grid: int = DEFAULT_GRID, amplitude: float |
             shipped maps' timing).
         nthread: worker threads (0: all cores).
         progress: called with the share done.
+        measurer: what measures the drives, with :func:`~stickslip_mj.maps.measure.measure`'s
+            arguments (default ``measure``; :func:`stickslip_mj.maps.tasks.swept_measure`
+            gives one that runs on a Dask cluster).
 
     Returns:
         The inverse map with its provenance.
 
     Raises:
-        UserError: grid < 2.
+        UserError: grid < 2, or an amplitude outside (0, rated voltage].
     """
     if int(grid) != grid or grid < 2:
         raise UserError(f"calibration grid {grid!r} is not accepted; give an integer >= 2")
     timing = Timing() if timing is None else timing
-    amp = float(built.preset.robot.tube.rated_voltage if amplitude is None else amplitude)
+    rated = float(built.preset.robot.tube.rated_voltage)
+    amp = rated if amplitude is None else float(amplitude)
+    if not 0 < amp <= rated:  # NaN fails too
+        raise UserError(f"calibration amplitude {amplitude!r} V is not accepted; give a value in "
+                        f"(0, {rated:g}] V (the tube's rated voltage)")
     freqs = np.linspace(F_LOW, F_HIGH, int(grid))
     cmds = [{a: AxisCommand.stepping(f, amp, s)} for a, s in HALF_DIRECTIONS for f in freqs]
     cmds += [{a: AxisCommand.scanning(s * SCAN_RATE)} for a, s in HALF_DIRECTIONS]
-    m = measure(built, cmds, timing=timing, nthread=nthread, progress=progress)
+    m = measurer(built, cmds, timing=timing, nthread=nthread, progress=progress)
     n = len(freqs)
     cal = Calibration(amplitude=amp, frequency=freqs,
                       velocity=m.velocity[:6 * n].reshape(6, n, 3),

@@ -44,7 +44,7 @@ from stickslip_mj.fields import (
     Section,
     Text,
 )
-from stickslip_mj.files import check_provenance, shipped, write_npz
+from stickslip_mj.files import check_provenance, shipped
 from stickslip_mj.maps.calibration import NUMERICS, TIMING, InverseMap
 from stickslip_mj.maps.measure import Measured, Timing, measure
 from stickslip_mj.physics.drive import AXIS_ORDER, Axis
@@ -69,7 +69,8 @@ def measure_errors(built: BuiltModel, inverse: InverseMap, u: np.ndarray, *,
 
 def measure_requests(built: BuiltModel, inverse: InverseMap, u: np.ndarray, *,
                      timing: Timing | None = None, nthread: int = 0,
-                     progress: Callable[[float], None] | None = None) -> Measured:
+                     progress: Callable[[float], None] | None = None,
+                     measurer: Callable[..., Measured] = measure) -> Measured:
     """Performed steady body velocity for each requested u, through the inverse map.
 
     Args:
@@ -79,14 +80,16 @@ def measure_requests(built: BuiltModel, inverse: InverseMap, u: np.ndarray, *,
         timing: measurement timing (default the calibration's).
         nthread: worker threads (0: all cores).
         progress: called with the share done.
+        measurer: what measures the drives, with ``measure``'s arguments (default ``measure``;
+            see :func:`stickslip_mj.maps.tasks.swept_measure`).
 
     Returns:
         Performed body velocities and their half-window spread, (n, 3) each.
     """
     u = np.atleast_2d(np.asarray(u, dtype=float))
     cmds = [inverse.commands(row) for row in u]
-    return measure(built, cmds, timing=timing or inverse.calibration.timing, nthread=nthread,
-                   progress=progress)
+    return measurer(built, cmds, timing=timing or inverse.calibration.timing, nthread=nthread,
+                    progress=progress)
 
 
 def axis_requests(inverse: InverseMap, points: int = DEFAULT_AXIS_POINTS) -> np.ndarray:
@@ -301,7 +304,7 @@ class ErrorMapResult:
                       performed=self.performed, axis_requested=self.axis_requested,
                       axis_performed=self.axis_performed, axis_spread=self.axis_spread,
                       u_max=self.u_max, c=self.c, c_scaled=self.constraint.c_scaled)
-        return write_npz(path, FORMAT, VERSION, head, arrays)
+        return SCHEMA.write(path, head, arrays)
 
     @classmethod
     def load(cls, path: str | os.PathLike, *, built: BuiltModel | None = None
@@ -467,11 +470,59 @@ def plane_requests(inverse: InverseMap, plane: str, n: int,
     return ga, gb, req
 
 
+def sweep_constraint(built: BuiltModel, inverse: InverseMap, requested: np.ndarray,
+                     performed: np.ndarray, spread: np.ndarray, *,
+                     margin: float = DEFAULT_MARGIN) -> Constraint:
+    """(3)-(4) from a favoured-direction sweep together with the calibration's own runs.
+
+    Args:
+        built: the physics model.
+        inverse: the inverse map the sweep ran through.
+        requested: the sweep's requests (:func:`axis_requests`), (m, 3).
+        performed: their performed velocities, (m, 3).
+        spread: their half-window spread, (m, 3).
+        margin: see :func:`favoured_constraint`.
+
+    Returns:
+        The constraint.
+    """
+    creq, cperf, cspread = calibration_points(inverse)
+    return favoured_constraint(np.concatenate([requested, creq]),
+                               np.concatenate([performed, cperf]),
+                               length_scale=built.preset.robot.leg_radius, margin=margin,
+                               accuracy=inverse.relative_accuracy,
+                               spread=np.concatenate([spread, cspread]))
+
+
+def measure_constraint(built: BuiltModel, inverse: InverseMap, *,
+                       axis_points: int = DEFAULT_AXIS_POINTS, margin: float = DEFAULT_MARGIN,
+                       nthread: int = 0, progress: Callable[[float], None] | None = None,
+                       measurer: Callable[..., Measured] = measure) -> Constraint:
+    """Measure (3)-(4) alone: the favoured-direction sweep of :func:`measure_errormap`, no plane.
+
+    Args:
+        built: the physics model (the one ``inverse`` was calibrated on).
+        inverse: the inverse map.
+        axis_points: points per favoured half-direction, >= 2.
+        margin: see :func:`favoured_constraint`.
+        nthread: worker threads (0: all cores).
+        progress: called with the share done.
+        measurer: see :func:`measure_requests`.
+
+    Returns:
+        u_max and c.
+    """
+    ax = axis_requests(inverse, axis_points)
+    meas = measure_requests(built, inverse, ax, nthread=nthread, progress=progress,
+                            measurer=measurer)
+    return sweep_constraint(built, inverse, ax, meas.velocity, meas.repeat, margin=margin)
+
+
 def measure_errormap(built: BuiltModel, inverse: InverseMap, plane: str, n: int, *,
                      span: tuple[float, float] | None = None,
                      axis_points: int = DEFAULT_AXIS_POINTS, margin: float = DEFAULT_MARGIN,
-                     nthread: int = 0, progress: Callable[[float], None] | None = None
-                     ) -> ErrorMapResult:
+                     nthread: int = 0, progress: Callable[[float], None] | None = None,
+                     measurer: Callable[..., Measured] = measure) -> ErrorMapResult:
     """Measure e(u) over an N x N plane of requests and along the favoured directions.
 
     Args:
@@ -484,6 +535,7 @@ def measure_errormap(built: BuiltModel, inverse: InverseMap, plane: str, n: int,
         margin: see :func:`favoured_constraint`.
         nthread: worker threads (0: all cores).
         progress: called with the share done.
+        measurer: see :func:`measure_requests`.
 
     Returns:
         The map with u_max and c.
@@ -492,14 +544,10 @@ def measure_errormap(built: BuiltModel, inverse: InverseMap, plane: str, n: int,
     ax = axis_requests(inverse, axis_points)
     flat = req.reshape(-1, 3)
     meas = measure_requests(built, inverse, np.concatenate([flat, ax]), nthread=nthread,
-                            progress=progress)
+                            progress=progress, measurer=measurer)
     perf = meas.velocity
     nn = flat.shape[0]
-    creq, cperf, cspread = calibration_points(inverse)
-    con = favoured_constraint(np.concatenate([ax, creq]), np.concatenate([perf[nn:], cperf]),
-                              length_scale=built.preset.robot.leg_radius, margin=margin,
-                              accuracy=inverse.relative_accuracy,
-                              spread=np.concatenate([meas.repeat[nn:], cspread]))
+    con = sweep_constraint(built, inverse, ax, perf[nn:], meas.repeat[nn:], margin=margin)
     p = built.preset
     prov = dict(preset=p.name, seed=p.seed, model_hash=built.model_hash,
                 numerics=dataclasses.asdict(p.numerics),

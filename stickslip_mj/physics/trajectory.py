@@ -24,7 +24,6 @@ from stickslip_mj.fields import (
     Section,
     Text,
 )
-from stickslip_mj.files import write_npz
 from stickslip_mj.physics.drive import Axis
 
 FORMAT = "stickslip_mj.trajectory"
@@ -114,7 +113,7 @@ class Trajectory:
                       leg_deflection=self.leg_deflection, voltage=self.voltage, quat=self.quat)
         if self.contact_force is not None:
             arrays["contact_force"] = self.contact_force
-        return write_npz(path, FORMAT, VERSION, dict(meta=self.meta), arrays)
+        return SCHEMA.write(path, dict(meta=self.meta), arrays)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Trajectory:
