@@ -137,6 +137,69 @@ def test_camera_leaves_the_callers_model_alone(cam, as_built):
     assert as_built.model.light_castshadow.all()  # the camera renders its own copy
 
 
+def test_camera_frame_is_the_replayed_frame_of_the_same_state(cam, as_built):
+    # The camera renders a state (Renderer.render_state); replaying the same state as a
+    # trajectory sample (Renderer.render) goes through the same code: the same pixels.
+    from stickslip_mj.physics.model import CHANNELS
+    from stickslip_mj.physics.trajectory import Trajectory
+    from stickslip_mj.viz.render import Renderer
+
+    quiet = C.RenderedCamera(as_built, cam.view, pixel_noise=0.0)
+    q = qpos_at(as_built, 0.013, -0.021, 2.5)
+    r = as_built.qpos_address("root")
+    q[r + 2] += 2e-5
+    legs = [as_built.qpos_address(n) for n in CHANNELS]
+    q[legs] = np.linspace(-2e-6, 3e-6, len(legs))
+    one = Trajectory(t=np.zeros(1), pose=np.array([[q[r], q[r + 1], 2.5]]),
+                     height=np.array([q[r + 2]]), leg_deflection=q[legs][None],
+                     voltage=np.zeros((1, len(CHANNELS))), quat=q[None, r + 3:r + 7], meta={})
+    try:
+        img = quiet.image(q)
+        with Renderer(one, view=cam.view, built=quiet._renderer.built) as rend:
+            replayed = rend.render(0, trail=False)
+    finally:
+        quiet.close()
+    np.testing.assert_array_equal(img, replayed)
+    assert quiet.threshold == C.REDNESS_THRESHOLD and quiet.smooth_px == C.SMOOTH_PX  # no blur
+
+
+PAPER_CAMERA = "scenarios/paper_experiment_paper_camera.toml"
+
+
+def test_paper_resolution_camera_has_the_documented_error(as_built):
+    # The coarser (400 x 300 px), blurred (0.6 px) camera of the paper's ~100 um accuracy.
+    sc = load_scenario(PAPER_CAMERA)
+    try:
+        cam = C.make_camera(sc.camera, as_built, sc.world)
+    except EGLUnavailableError as exc:
+        pytest.skip(f"EGL cannot create an OpenGL context here: {exc}")
+    with cam:
+        # The detector keeps its threshold at the same share of the blurred LED's peak.
+        assert 0.5 * C.REDNESS_THRESHOLD < cam.threshold < C.REDNESS_THRESHOLD
+        errs, drops = [], 0
+        for p in random_poses(sc, N_POSES, seed=321):
+            z = cam.measure(qpos_at(as_built, *p))
+            if z is None:
+                drops += 1
+            else:
+                errs.append(pose_error(z, p))
+    e = np.array(errs)
+    # Dropouts: 32 of 400 (8 %) documented; binomial over 60 frames: 4.8 +- 2.1, so 4 standard
+    # deviations allow 13.
+    assert drops <= 13, drops
+    sigma = np.sqrt(np.diag(cam.covariance))
+    np.testing.assert_allclose(sigma, [8.8e-5, 8.8e-5, 1.3e-2])  # as measured (docs)
+    # As test_rendered_error_statistics_match_the_documented_camera, with n >= 47 frames: the
+    # relative SE of a sample std 1/sqrt(2(n - 1)) = 10.4 %, of the documented one (368 frames)
+    # 3.7 %; 4 combined standard errors -> 44 %.
+    n = len(e)
+    tol = 4 * math.sqrt(1 / (2 * (n - 1)) + 1 / (2 * 367))
+    std = e.std(axis=0, ddof=1)
+    np.testing.assert_allclose(std[[0, 1]], sigma[0], rtol=tol)
+    np.testing.assert_allclose(std[2], sigma[2], rtol=tol)
+    assert np.all(np.abs(e.mean(axis=0)) < 4 * std / math.sqrt(n)), e.mean(axis=0)
+
+
 @settings(max_examples=50, deadline=None)
 @given(st.floats(-0.06, 0.06), st.floats(-0.06, 0.06), st.floats(-math.pi, math.pi),
        st.permutations(range(4)))
@@ -209,6 +272,7 @@ MINIMAL = {"workspace": {"center": [0.0, 0.0], "radius": 0.06},
     ("width", 0, "camera.width must be an integer >= 1"),
     ("height", 5000, "camera.height must be at most 4096"),
     ("pixel_noise", -1.0, "camera.pixel_noise must be >= 0"),
+    ("blur", -0.5, "camera.blur must be >= 0"),
     ("sigma_xy", 0.0, "camera.sigma_xy must be > 0"),
     ("sigma_theta", math.inf, "camera.sigma_theta must be a finite number"),
     ("seed", -1, "camera.seed must be an integer >= 0"),
@@ -224,6 +288,7 @@ def test_camera_table_defaults():
     cam = scenario_from_dict(MINIMAL).camera
     assert (cam.kind, cam.rate, cam.width, cam.height, cam.seed) == ("none", 25.0, 640, 480, 0)
     assert (cam.sigma_xy, cam.sigma_theta) == (C.MEASURED_SIGMA_XY, C.MEASURED_SIGMA_THETA)
+    assert cam.blur == 0.0
 
 
 def test_experiment_scenario_is_the_section_v_setup(scenario):

@@ -222,7 +222,7 @@ def test_section_v_tables_default_and_parse():
     ("physics", "record_every", 0, "physics.record_every must be an integer >= 1"),
     ("physics", "record_every", 2.5, "physics.record_every must be an integer"),
     ("physics", "stop_distance", -1e-3, "physics.stop_distance must be >= 0"),
-    ("physics", "preset", "", "physics.preset must name a preset"),
+    ("physics", "preset", "", "physics.preset must be one of"),
     ("physics", "bogus", 1, "unknown key physics.bogus"),
     ("estimator", "kind", "particle", "estimator.kind must be one of none, kalman"),
     ("estimator", "process_noise_xy", -1.0, "estimator.process_noise_xy must be >= 0"),

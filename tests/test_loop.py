@@ -3,13 +3,15 @@ short scenario, and the loop's plumbing (re-centring scan, phase carried across 
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import pathlib
 
 import numpy as np
 import pytest
 
 from controllers import Disc, SphereWorld
-from stickslip_mj.closed_loop.episodes import run_physics
+from stickslip_mj.closed_loop.episodes import make_sensing, run_physics
 from stickslip_mj.closed_loop.loop import (
     LoopSettings,
     commands_for,
@@ -94,8 +96,6 @@ def test_jerkiness_of_simple_paths():
 
 
 def test_section_v_filter_beats_the_camera_and_the_stop_rule_holds():
-    import dataclasses
-
     sc = load_scenario(SCENARIOS / "paper_experiment.toml")
     # The analytic camera has the rendered one's measured statistics (docs/experiment.md) and
     # costs nothing, so the whole experiment runs here; the rendered one is tested in
@@ -113,3 +113,68 @@ def test_section_v_filter_beats_the_camera_and_the_stop_rule_holds():
     assert np.all(est >= sc.estimator.stop_distance)
     # At the camera frames the filtered pose is closer to the truth than the raw measurement.
     assert fb["estimate_error_rms_at_frames_m"] < fb["measurement_error_rms_m"]
+
+
+def test_filter_beats_the_camera_on_a_seed_and_start_it_was_not_tuned_on(as_built):
+    """The filter's settings were chosen on the shipped start and camera seed 0
+    (docs/experiment.md); here a 1 s closed loop from another start with camera seed 7."""
+    sc = load_scenario(SCENARIOS / "paper_experiment.toml")
+    sc = dataclasses.replace(sc, camera=dataclasses.replace(sc.camera, kind="analytic"),
+                             estimator=dataclasses.replace(sc.estimator, stop_distance=0.0),
+                             start=np.array([0.004, -0.003, -0.4]))
+    (r,) = run_physics(sc, ("favoured",), preset="as-built", t_end=1.0, seed=7)
+    assert not r.collided and r.final_distance_m < 0.9 * np.hypot(*sc.start[:2])
+    # The filter starts from the first frame, not from the true start.
+    np.testing.assert_array_equal(r.used[0], r.measured[0])
+    assert not np.array_equal(r.used[0], r.pose[0])
+    # One run has 26 frames: too few to tell a ratio of RMS errors of ~0.9 from 1. The filter is
+    # therefore run again, as the loop builds it, on this run's true poses and commands (the
+    # physics' real velocity errors) with M fresh camera seeds, and the errors are pooled.
+    m_runs, period = 200, float(r.t[1] - r.t[0])
+    e_meas, e_est = [], []
+    for m in range(m_runs):
+        s = make_sensing(sc, as_built, seed=1000 + m)
+        next_frame = 0.0
+        for p, t in enumerate(r.t):
+            if t + 1e-12 >= next_frame:  # the loop's frame rule
+                next_frame += s.camera.period
+                z = s.camera.measure_pose(r.pose[p])
+                s.estimator.update(z)
+                e_meas.append(z[:2] - r.pose[p, :2])
+                e_est.append(s.estimator.mean[:2] - r.pose[p, :2])
+            s.estimator.predict(r.u[p], period)
+    e_meas, e_est = np.array(e_meas), np.array(e_est)
+    ratio = math.sqrt(np.mean(e_est**2) / np.mean(e_meas**2))
+    # Standard error of the ratio of RMS values over the n = 2 x 26 x M scalar errors (x and y
+    # at every frame of every run): the camera's are white, relative SE 1/sqrt(2n); the filter's
+    # are AR(1) with coefficient a = 1 - K, K = P/(P + R) the gain (>= 0.55 in this run, from the
+    # filter's covariance; a = 0.6 bounds it), relative SE sqrt((1 + a^2)/(1 - a^2)/(2n)). Taken
+    # as independent (they are positively correlated, which makes the true SE smaller): 1.2 % at
+    # M = 200. The filter must beat the camera by 4 of them (measured: 0.89; 0.95 over the first
+    # 0.55 s, when the robot turns and the rotation lever's process noise lets the filter follow
+    # the camera, 0.8 once it translates at 4 mm/s).
+    n, a = e_meas.size, 0.6
+    se = math.sqrt(1 / (2 * n) + (1 + a * a) / (1 - a * a) / (2 * n))
+    assert ratio < 1 - 4 * se, (ratio, se)
+
+
+def test_a_physics_navigate_compiles_the_model_once(monkeypatch):
+    import mujoco
+
+    from stickslip_mj.physics.model import build_model
+
+    sc = load_scenario(SCENARIOS / "physics_short.toml")
+    # The navigation scene stands for the robot in the maps' provenance checks: its hash is the
+    # robot model files'.
+    scene = build_navigation_model("as-built", sc.world)
+    assert scene.model_hash == build_model("as-built").model_hash
+    compile_ = mujoco.MjSpec.compile
+    calls = []
+
+    def counted(spec, *args, **kwargs):
+        calls.append(spec)
+        return compile_(spec, *args, **kwargs)
+
+    monkeypatch.setattr(mujoco.MjSpec, "compile", counted)
+    (r,) = run_physics(sc, ("favoured",), preset="as-built", t_end=0.01)
+    assert len(r.t) == 2 and len(calls) == 1  # the scene, the inverse map and (3)-(4) share it

@@ -143,18 +143,23 @@ def fit_pattern(pattern_xy: np.ndarray, points: np.ndarray) -> PatternFit | None
     return PatternFit(pose, best[0], runner, tuple(int(i) for i in best[1]))
 
 
+def smoothed_redness(image: np.ndarray, smooth_px: float = SMOOTH_PX) -> np.ndarray:
+    """Redness ``R - max(G, B)`` of an RGB image (H, W, 3), smoothed by a Gaussian, (H, W)."""
+    im = np.asarray(image, np.float64)
+    return ndimage.gaussian_filter(im[..., 0] - np.maximum(im[..., 1], im[..., 2]), smooth_px)
+
+
 def detect_leds(image: np.ndarray, *, threshold: float = REDNESS_THRESHOLD,
-                min_px: int = MIN_BLOB_PX) -> np.ndarray:
+                min_px: int = MIN_BLOB_PX, smooth_px: float = SMOOTH_PX) -> np.ndarray:
     """Centroids (column, row) of the red LED blobs in an RGB image (H, W, 3), (k, 2), px.
 
     Redness ``R - max(G, B)`` is about 110 grey levels on an LED, at most ~30 on the brass and
-    negative on the glass; pixels above ``threshold`` are labelled (8-connected) and components
-    of fewer than ``min_px`` pixels dropped. Each centroid is weighted by the redness above
-    ``threshold / 2`` over the component grown by one pixel, which keeps the antialiased rim and
-    so gives sub-pixel positions.
+    negative on the glass; it is smoothed by a Gaussian of std ``smooth_px``, pixels above
+    ``threshold`` are labelled (8-connected) and components of fewer than ``min_px`` pixels
+    dropped. Each centroid is weighted by the redness above ``threshold / 2`` over the component
+    grown by one pixel, which keeps the antialiased rim and so gives sub-pixel positions.
     """
-    im = np.asarray(image, np.float64)
-    red = ndimage.gaussian_filter(im[..., 0] - np.maximum(im[..., 1], im[..., 2]), SMOOTH_PX)
+    red = smoothed_redness(image, smooth_px)
     lab, k = ndimage.label(red > threshold, structure=np.ones((3, 3)))
     if k == 0:
         return np.zeros((0, 2))
@@ -220,19 +225,27 @@ class RenderedCamera:
         seed: seed of the noise (numpy Generator).
         sigma_xy, sigma_theta: the measurement std the estimator should assume, m and rad
             (defaults: this camera's measured values at its default settings).
+        blur: px, std of the optics' Gaussian point spread function, applied to the rendered
+            picture before the sensor noise (0: none). The LED detector then smooths with the
+            blurred spot's width, ``hypot(SMOOTH_PX, blur)``, and keeps its threshold at the
+            same share of the LED's peak redness as without blur (:meth:`_blurred_threshold`).
 
     Raises:
         EGLUnavailableError: EGL cannot create an OpenGL context here.
-        UserError: bad image size.
+        UserError: bad image size or blur.
     """
 
     def __init__(self, built: BuiltModel, view: CameraView, *, width: int = 640,
                  height: int = 480, rate: float = 25.0, pixel_noise: float = 8.0, seed: int = 0,
-                 sigma_xy: float = MEASURED_SIGMA_XY, sigma_theta: float = MEASURED_SIGMA_THETA):
+                 sigma_xy: float = MEASURED_SIGMA_XY, sigma_theta: float = MEASURED_SIGMA_THETA,
+                 blur: float = 0.0):
         check_size(width, height)
+        if not (math.isfinite(blur) and blur >= 0):
+            raise UserError(f"camera blur must be a finite number >= 0 px, got {blur!r}")
         self.built = built
         self.period = 1.0 / float(rate)
         self.pixel_noise = float(pixel_noise)
+        self.blur = float(blur)
         self.covariance = np.diag(np.array([sigma_xy, sigma_xy, sigma_theta], float) ** 2)
         self.pattern = LedPattern.from_model(built)
         model = copy.deepcopy(built.model)
@@ -243,18 +256,44 @@ class RenderedCamera:
         self.view = view
         self._rng = np.random.default_rng(seed)
         self.last_image: np.ndarray | None = None
+        self.smooth_px = math.hypot(SMOOTH_PX, self.blur) if self.blur > 0 else SMOOTH_PX
+        self.threshold = self._blurred_threshold() if self.blur > 0 else REDNESS_THRESHOLD
+
+    def _optics(self, qpos: np.ndarray) -> np.ndarray:
+        """The picture at ``qpos`` before the sensor: rendered, then blurred (float if blurred)."""
+        clean = self._renderer.render_state(qpos)
+        if self.blur > 0:
+            return ndimage.gaussian_filter(clean.astype(np.float64), (self.blur, self.blur, 0))
+        return clean
+
+    def _blurred_threshold(self) -> float:
+        """REDNESS_THRESHOLD scaled by the blur's loss of LED peak redness.
+
+        Measured once on a noise-free picture of the robot at rest at the centre of the view
+        (a calibration frame): the peak smoothed redness with the blur and the detector's wider
+        smoothing over the peak without either.
+        """
+        q = self._renderer.model.qpos0.copy()
+        root = self.built.qpos_address("root")
+        q[root:root + 2] = self.view.lookat[:2]
+        sharp = self._renderer.render_state(q)
+        blurred = self._optics(q)
+        return REDNESS_THRESHOLD * float(smoothed_redness(blurred, self.smooth_px).max()
+                                         / smoothed_redness(sharp, SMOOTH_PX).max())
 
     def image(self, qpos: np.ndarray) -> np.ndarray:
         """The noisy picture of the robot at ``qpos`` (nq,), (height, width, 3) uint8."""
-        clean = self._renderer.render_state(qpos)
+        clean = self._optics(qpos)
         if self.pixel_noise > 0:
             noisy = clean + self.pixel_noise * self._rng.standard_normal(clean.shape)
             return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+        if self.blur > 0:
+            return np.clip(np.rint(clean), 0, 255).astype(np.uint8)
         return clean
 
     def locate(self, image: np.ndarray) -> PatternFit | None:
         """The pattern fit in a picture, or None (fewer than 4 LEDs, too many, ambiguous)."""
-        px = detect_leds(image)
+        px = detect_leds(image, threshold=self.threshold, smooth_px=self.smooth_px)
         if not 4 <= len(px) <= MAX_CANDIDATES:
             return None
         pts = self.projection.unproject_to_plane(px, z=self.pattern.z_rest)[:, :2]
@@ -283,7 +322,7 @@ def make_camera(settings: CameraSettings, built: BuiltModel, world: SphereWorld
     """The camera of a scenario's ``[camera]`` table.
 
     Args:
-        settings: the camera settings (kind, rate, width, height, pixel_noise, sigma_xy,
+        settings: the camera settings (kind, rate, width, height, pixel_noise, blur, sigma_xy,
             sigma_theta, seed).
         built: the model simulated.
         world: the scenario's ``controllers.SphereWorld``; the rendered camera's fixed framing
@@ -309,5 +348,5 @@ def make_camera(settings: CameraSettings, built: BuiltModel, world: SphereWorld
         return RenderedCamera(built, view, width=settings.width, height=settings.height,
                               rate=settings.rate, pixel_noise=settings.pixel_noise,
                               seed=settings.seed, sigma_xy=settings.sigma_xy,
-                              sigma_theta=settings.sigma_theta)
+                              sigma_theta=settings.sigma_theta, blur=settings.blur)
     raise UserError(f"camera kind must be one of {', '.join(CAMERA_KINDS)}, got {kind!r}")

@@ -20,9 +20,9 @@ from stickslip_mj.closed_loop.scenario import PhysicsScenario
 from stickslip_mj.errors import UserError
 from stickslip_mj.files import atomic_savez
 from stickslip_mj.maps.calibration import InverseMap
-from stickslip_mj.maps.errormap import shipped_constraint
-from stickslip_mj.physics.model import BuiltModel, build_model
-from stickslip_mj.physics.params import GRAVITY
+from stickslip_mj.maps.errormap import Constraint, shipped_constraint
+from stickslip_mj.physics.model import BuiltModel
+from stickslip_mj.physics.params import GRAVITY, Preset
 from stickslip_mj.physics.world_scene import build_navigation_model
 
 # The favoured law keeps its axis until another is this much better (controllers.laws): on the
@@ -48,29 +48,38 @@ class PhysicsSetup:
         settings: loop timing.
     """
 
-    preset: str
+    preset: str | Preset
     u_max: np.ndarray
     u_max_source: str
     settings: LoopSettings
 
 
-def physics_u_max(preset: str, scenario: PhysicsScenario) -> tuple[np.ndarray, str]:
+def physics_u_max(preset: str, scenario: PhysicsScenario, constraint: Constraint | None = None,
+                  *, built: BuiltModel | None = None) -> tuple[np.ndarray, str]:
     """u_max of the favoured law from the calibration's constraint (3)-(4).
 
+    The constraint is ``constraint`` if given, else the shipped error map's of ``preset``
+    (checked against ``built`` if given, else against a fresh build of the preset).
     Falls back to the scenario's [controller] u_max where no constraint holds on every axis.
     """
-    cons = shipped_constraint(preset)
+    cons = shipped_constraint(preset, built=built) if constraint is None else constraint
     if cons is None or not np.all(cons.ok):
         return np.asarray(scenario.controller.u_max, float), "scenario"
     return np.asarray(cons.u_max, float), "calibration"
 
 
-def setup_for(scenario: PhysicsScenario, *, preset: str | None = None,
-              t_end: float | None = None) -> PhysicsSetup:
-    """The physics setup of a scenario (its [physics] table; defaults where it has none)."""
+def setup_for(scenario: PhysicsScenario, *, preset: str | Preset | None = None,
+              t_end: float | None = None, constraint: Constraint | None = None,
+              built: BuiltModel | None = None) -> PhysicsSetup:
+    """The physics setup of a scenario (its [physics] table; defaults where it has none).
+
+    A :class:`Preset` (a build of its own) needs its own ``constraint``; a preset name uses its
+    shipped error map's unless one is given, checked against ``built`` (the model in use, if
+    built already).
+    """
     phys = scenario.physics
     preset = preset or phys.preset
-    u_max, source = physics_u_max(preset, scenario)
+    u_max, source = physics_u_max(preset, scenario, constraint, built=built)
     if np.any(np.isfinite(phys.u_max_cap)):
         u_max = np.minimum(u_max, np.asarray(phys.u_max_cap, float))
         source += " capped by [physics] u_max_cap"
@@ -126,16 +135,25 @@ def make_sensing(scenario: PhysicsScenario, built: BuiltModel, seed: int) -> Sen
 
 
 def run_physics(scenario: PhysicsScenario, kinds: Sequence[str] = CONTROLLERS, *,
-                preset: str | None = None, t_end: float | None = None, seed: int = 0,
+                preset: str | Preset | None = None, t_end: float | None = None, seed: int = 0,
                 obstacle_kind: str = "disc", nthread: int = 0,
-                progress: Callable[[float], None] | None = None) -> list[LoopResult]:
-    """Run the scenario on the physics model, one robot per controller kind, in one batch."""
+                progress: Callable[[float], None] | None = None,
+                inverse: InverseMap | None = None, constraint: Constraint | None = None
+                ) -> list[LoopResult]:
+    """Run the scenario on the physics model, one robot per controller kind, in one batch.
+
+    A :class:`Preset` of a build with no shipped maps (stickslip_mj.study) comes with its own
+    ``inverse`` map and ``constraint``; by default both are the shipped ones of the preset.
+    """
     for k in kinds:
         if k not in CONTROLLERS:
             raise UserError(f"unknown controller {k!r}; accepted: {', '.join(CONTROLLERS)}")
-    setup = setup_for(scenario, preset=preset, t_end=t_end)
-    built = build_navigation_model(setup.preset, scenario.world, obstacle_kind=obstacle_kind)
-    imap = InverseMap.for_model(build_model(setup.preset))
+    # The model is compiled once: the navigation scene also stands for the robot in the maps'
+    # provenance checks (it carries the preset, its numerics and the robot files' model_hash).
+    built = build_navigation_model(preset or scenario.physics.preset, scenario.world,
+                                   obstacle_kind=obstacle_kind)
+    setup = setup_for(scenario, preset=preset, t_end=t_end, constraint=constraint, built=built)
+    imap = inverse if inverse is not None else InverseMap.for_model(built)
     try:
         ctrls = make_controllers(scenario, kinds, setup.u_max, setup.settings.control_period)
     except ScenarioError as exc:
@@ -155,7 +173,8 @@ def run_physics(scenario: PhysicsScenario, kinds: Sequence[str] = CONTROLLERS, *
         out.append(dataclasses.replace(
             r, trajectory=dataclasses.replace(tr, meta=meta),
             extra=dict(u_max=setup.u_max.tolist(), u_max_source=setup.u_max_source,
-                       preset=setup.preset, a=float(ctrls[0].a))))
+                       preset=getattr(setup.preset, "name", setup.preset),
+                       a=float(ctrls[0].a))))
     return out
 
 

@@ -261,6 +261,7 @@ def run_closed_loop(models: Sequence[BuiltModel], controllers: Sequence[Controll
     sensing = list(sensing or [Sensing() for _ in range(n)])
     runner = Runner(list(models), nthread=nthread, record_every=settings.record_every,
                     contacts=True)
+    runner.check_record_size(settings.t_end / runner.dt)
     runner.reset(start)
     dt = runner.dt
     k = settings.record_every

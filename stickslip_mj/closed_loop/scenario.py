@@ -9,6 +9,7 @@ which also takes the name of a shipped scenario (``paper_sim``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -17,6 +18,7 @@ from typing import Any
 from controllers import Scenario, ScenarioError
 from controllers import scenario_from_dict as controllers_scenario
 from controllers.scenario import read_toml, settings, table
+from stickslip_mj.physics.params import PRESET_NAMES, get_preset
 from stickslip_mj.viz.render import MAX_SIZE
 
 
@@ -56,8 +58,12 @@ class CameraSettings:
         rate: frames per second, Hz.
         width, height: image size of the rendered camera, px.
         pixel_noise: std of the rendered camera's sensor noise per channel, grey levels (0-255).
+        blur: std of the rendered camera's optical blur (Gaussian point spread function), px
+            (0: none). With the fixed framing the pixel size at the plate is the workspace
+            diameter x 1.02 / height (0.32 mm at 480 px for a 75 mm workspace).
         sigma_xy: std of the x and y measurement errors, m (the analytic camera's noise and the
-            covariance an estimator assumes for either kind).
+            covariance an estimator assumes for either kind; the default is the rendered
+            camera's at the default 640 x 480, 16 grey levels, no blur).
         sigma_theta: std of the heading measurement error, rad (likewise).
         seed: seed of the sensor noise.
     """
@@ -67,6 +73,7 @@ class CameraSettings:
     width: int = 640
     height: int = 480
     pixel_noise: float = 16.0
+    blur: float = 0.0
     sigma_xy: float = 2.5e-5
     sigma_theta: float = 4.0e-3
     seed: int = 0
@@ -119,12 +126,51 @@ def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario") -> Physi
     base = controllers_scenario(data, name=name, extensions=TABLES)
     scen = PhysicsScenario(
         **{f.name: getattr(base, f.name) for f in fields(Scenario)},
-        physics=settings(PhysicsSettings, table(data, "physics", False), "physics"),
+        physics=_physics_settings(table(data, "physics", False)),
         camera=settings(CameraSettings, table(data, "camera", False), "camera"),
         estimator=settings(EstimatorSettings, table(data, "estimator", False), "estimator"),
     )
     _check_ranges(scen)
     return scen
+
+
+def _physics_settings(tab: dict[str, Any]) -> PhysicsSettings:
+    """``[physics]``; ``u_max_cap`` takes ``inf`` (no cap on that axis), so it is read here."""
+    tab = dict(tab)
+    cap = tab.pop("u_max_cap", None)
+    phys = settings(PhysicsSettings, tab, "physics")
+    if cap is None:
+        return phys
+    ok = isinstance(cap, list) and len(cap) == 3 and all(
+        isinstance(v, int | float) and not isinstance(v, bool) for v in cap)
+    if ok:
+        try:
+            values = tuple(float(v) for v in cap)
+        except OverflowError:  # an integer beyond any float
+            ok = False
+    if not ok or not all(v > 0 for v in values):  # NaN fails too
+        shown = repr(cap) if len(repr(cap)) <= 80 else repr(cap)[:77] + "..."
+        raise ScenarioError(f"physics.u_max_cap must be 3 numbers > 0 (m/s, m/s, rad/s; inf: no "
+                            f"cap on that axis), got {shown}")
+    return dataclasses.replace(phys, u_max_cap=values)
+
+
+def _check_timing(p: PhysicsSettings) -> None:
+    """The control period in whole records of the preset's timestep; at least one period."""
+    if p.preset not in PRESET_NAMES:
+        raise ScenarioError(f"physics.preset must be one of {', '.join(PRESET_NAMES)}, got "
+                            f"{p.preset!r}")
+    dt = get_preset(p.preset).numerics.timestep
+    steps = round(p.control_period / dt) if p.control_period / dt < 2**62 else 0
+    if steps < p.record_every or steps % p.record_every or \
+            abs(steps * dt - p.control_period) > 1e-12:
+        raise ScenarioError(
+            f"physics.control_period = {p.control_period:g} s must be a whole multiple of "
+            f"physics.record_every = {p.record_every} timesteps of {dt:g} s "
+            f"(e.g. {p.record_every * dt * max(1, round(0.01 / (p.record_every * dt))):g} s)")
+    if p.t_end < p.control_period:
+        raise ScenarioError(f"physics.t_end = {p.t_end:g} s is shorter than one control period, "
+                            f"physics.control_period = {p.control_period:g} s")
 
 
 def _check_ranges(scen: PhysicsScenario) -> None:
@@ -143,6 +189,7 @@ def _check_ranges(scen: PhysicsScenario) -> None:
     at_least_zero = [
         ("physics.stop_distance", p.stop_distance, "m"),
         ("camera.pixel_noise", c.pixel_noise, "grey levels"),
+        ("camera.blur", c.blur, "px"),
         ("estimator.process_noise_xy", e.process_noise_xy, "m/sqrt(s)"),
         ("estimator.process_noise_theta", e.process_noise_theta, "rad/sqrt(s)"),
         ("estimator.velocity_noise_ratio", e.velocity_noise_ratio, ""),
@@ -151,8 +198,7 @@ def _check_ranges(scen: PhysicsScenario) -> None:
     for where, val, unit in at_least_zero:
         if not val >= 0:
             raise ScenarioError(f"{where} must be >= 0 {unit}".rstrip() + f", got {val}")
-    if not p.preset:
-        raise ScenarioError("physics.preset must name a preset, e.g. 'as-built' or 'nominal'")
+    _check_timing(p)
     for where, val in (("camera.width", c.width), ("camera.height", c.height)):
         if val > MAX_SIZE:
             raise ScenarioError(f"{where} must be at most {MAX_SIZE} px, got {val}")
