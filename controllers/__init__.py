@@ -18,8 +18,19 @@ from controllers.laws import (
     WholeSpaceController,
     a_for_period,
     body_gradient,
+    favoured_law,
     rotation,
+    whole_space_law,
 )
+from controllers.multi import MultiKCheck, MultiNavigationFunction, check_k_multi, choose_k_multi
+from controllers.multi_kinematic import MultiKinematicResult, RobotTrack, simulate_multi
+from controllers.multi_laws import (
+    MultiController,
+    MultiFavouredController,
+    MultiWholeSpaceController,
+    multi_a_for_period,
+)
+from controllers.multi_world import MultiRobotWorld, robot_pairs
 from controllers.navigation import KCheck, NavigationFunction, check_k, choose_k
 from controllers.scenario import (
     CONTROLLERS,
@@ -61,6 +72,13 @@ __all__ = [
     "FunctionError",
     "KCheck",
     "KinematicResult",
+    "MultiController",
+    "MultiFavouredController",
+    "MultiKCheck",
+    "MultiKinematicResult",
+    "MultiNavigationFunction",
+    "MultiRobotWorld",
+    "MultiWholeSpaceController",
     "NavigationFunction",
     "NavigationResult",
     "NavigationSettings",
@@ -70,6 +88,7 @@ __all__ = [
     "ScenarioError",
     "Shaping",
     "SimulationSettings",
+    "RobotTrack",
     "SphereWorld",
     "Spread",
     "WholeSpaceController",
@@ -77,15 +96,22 @@ __all__ = [
     "as_error_model",
     "body_gradient",
     "check_k",
+    "check_k_multi",
     "choose_k",
+    "choose_k_multi",
+    "favoured_law",
     "load_scenario",
     "mixing",
+    "multi_a_for_period",
     "random_world",
     "read_toml",
     "rotation",
     "scenario_from_dict",
     "se2_step",
     "simulate",
+    "robot_pairs",
     "simulate_batch",
+    "simulate_multi",
+    "whole_space_law",
     "wrap_angle",
 ]

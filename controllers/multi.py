@@ -9,8 +9,9 @@ function of it serves all robots (one central controller, as in MiCRoN):
 with every length divided by ``rho = R_0 - min_i r_i``. ``gamma_i`` is the single-robot goal term
 (position and heading), ``beta_i0``/``beta_io`` are robot i's boundary and obstacle factors in its
 own configuration-space world (radii inflated by r_i), and ``beta_ij = |p_i - p_j|^2 - (r_i +
-r_j)^2`` keeps robots i and j apart. For one robot this is :class:`NavigationFunction` exactly.
-docs/navigation.md ("Several robots") says why this form and not relation verification.
+r_j)^2`` keeps robots i and j apart. For one robot this is :class:`NavigationFunction` (to
+rounding). docs/navigation.md ("Several robots") says why this form and not relation
+verification. The world is :class:`~controllers.multi_world.MultiRobotWorld`.
 """
 
 from __future__ import annotations
@@ -22,168 +23,7 @@ import numpy as np
 from scipy import optimize
 
 from controllers.errors import ScenarioError
-from controllers.world import Disc, SphereWorld
-
-
-def robot_pairs(n: int) -> np.ndarray:
-    """The pairs ``(i, j)``, ``i < j``, of ``n`` robots in row-major order, shape ``(P, 2)``."""
-    i, j = np.triu_indices(n, k=1)
-    return np.stack([i, j], axis=1).astype(int)
-
-
-@dataclass(frozen=True)
-class MultiRobotWorld:
-    """A sphere world shared by N disc robots, each with its own radius.
-
-    Each robot sees the world through its own configuration-space sphere world (obstacles and
-    boundary inflated by its radius), which must be valid on its own (:class:`SphereWorld`). The
-    constructor raises :class:`ScenarioError` naming the first bad element.
-
-    Attributes:
-        workspace: The physical workspace disc (m).
-        obstacles: Physical obstacle discs (m).
-        radii: Robot disc radii ``(N,)`` (m), each > 0.
-        worlds: Robot i's :class:`SphereWorld` (derived).
-    """
-
-    workspace: Disc
-    obstacles: tuple[Disc, ...]
-    radii: tuple[float, ...]
-    worlds: tuple[SphereWorld, ...] = field(init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "obstacles", tuple(self.obstacles))
-        SphereWorld(self.workspace, (), 0.0)  # validates the workspace alone
-        raw = np.asarray(self.radii, dtype=float).reshape(-1)
-        if raw.size == 0:
-            raise ScenarioError("robots: at least one robot is needed, got none")
-        radii = tuple(float(r) for r in raw)
-        object.__setattr__(self, "radii", radii)
-        big_r = float(self.workspace.radius)
-        for i, r in enumerate(radii):
-            if not (math.isfinite(r) and r > 0):
-                raise ScenarioError(f"robots[{i}].radius must be a finite number > 0 m, got {r}")
-            if r >= big_r:
-                raise ScenarioError(
-                    f"robots[{i}].radius {r} m leaves no room in workspace.radius {big_r} m"
-                )
-        worlds = []
-        for i, r in enumerate(radii):
-            try:
-                worlds.append(SphereWorld(self.workspace, self.obstacles, r))
-            except ScenarioError as err:
-                raise ScenarioError(f"robots[{i}] (radius {r} m): {err}") from None
-        object.__setattr__(self, "worlds", tuple(worlds))
-        # Discs that do not overlap cover at most the workspace's area (packing density < 1).
-        area = sum(r**2 for r in radii) + sum(ob.radius**2 for ob in self.obstacles)
-        if area >= big_r**2:
-            raise ScenarioError(
-                f"robots: {len(radii)} robots of radii {list(radii)} m and the obstacles cover "
-                f"more area than workspace.radius {big_r} m holds; use fewer or smaller robots"
-            )
-
-    @property
-    def n_robots(self) -> int:
-        """Number of robots N."""
-        return len(self.radii)
-
-    @property
-    def radius_array(self) -> np.ndarray:
-        """Robot radii ``(N,)`` (m)."""
-        return np.asarray(self.radii, dtype=float)
-
-    @property
-    def pairs(self) -> np.ndarray:
-        """Robot pairs ``(P, 2)``, ``P = N (N - 1) / 2`` (see :func:`robot_pairs`)."""
-        return robot_pairs(self.n_robots)
-
-    @property
-    def contact_distances(self) -> np.ndarray:
-        """``r_i + r_j`` for each pair ``(P,)`` (m): centres closer than this overlap."""
-        r, pr = self.radius_array, self.pairs
-        return r[pr[:, 0]] + r[pr[:, 1]]
-
-    @property
-    def free_radius(self) -> float:
-        """``rho = R_0 - min_i r_i`` (m), the length every term is normalised by."""
-        return self.workspace.radius - min(self.radii)
-
-    def clearance(self, p: np.ndarray) -> np.ndarray:
-        """Gap of each robot disc to the nearest obstacle or the boundary.
-
-        Args:
-            p: Reference points ``(..., N, 2)`` (m).
-
-        Returns:
-            Clearances ``(..., N)`` (m); negative means that robot overlaps.
-        """
-        p = np.asarray(p, dtype=float)
-        return np.stack([w.clearance(p[..., i, :]) for i, w in enumerate(self.worlds)], axis=-1)
-
-    def pairwise_clearance(self, p: np.ndarray) -> np.ndarray:
-        """Gap between each pair of robot discs, ``|p_i - p_j| - (r_i + r_j)``.
-
-        Args:
-            p: Reference points ``(..., N, 2)`` (m).
-
-        Returns:
-            Gaps ``(..., P)`` (m) in the order of :attr:`pairs`; negative means overlap.
-        """
-        p = np.asarray(p, dtype=float)
-        pr = self.pairs
-        d = np.linalg.norm(p[..., pr[:, 0], :] - p[..., pr[:, 1], :], axis=-1)
-        return d - self.contact_distances
-
-    def check_configuration(self, q: object, what: str) -> np.ndarray:
-        """Validate N poses as a free configuration; return them as an ``(N, 3)`` array.
-
-        Args:
-            q: Poses ``[[x, y, theta], ...]`` (m, m, rad), one per robot.
-            what: The field's name in messages (``"start"``, ``"goal"``).
-
-        Raises:
-            ScenarioError: Wrong shape, non-finite, a robot not free, or two robots overlapping.
-        """
-        arr = np.array(q, dtype=float)  # a copy: the checked poses are written into it
-        n = self.n_robots
-        if arr.shape != (n, 3):
-            raise ScenarioError(
-                f"robots[*].{what} must be {n} poses [x, y, theta], got shape {list(arr.shape)}"
-            )
-        for i, w in enumerate(self.worlds):
-            arr[i] = w.check_pose(arr[i], f"robots[{i}].{what}")
-        gaps = self.pairwise_clearance(arr[:, :2])
-        for (i, j), gap, need in zip(self.pairs, gaps, self.contact_distances, strict=True):
-            if gap <= 0:
-                if np.array_equal(arr[i, :2], arr[j, :2]):
-                    raise ScenarioError(
-                        f"robots[{j}].{what} {arr[j].tolist()} has the same position as "
-                        f"robots[{i}].{what}; give each robot its own {what}"
-                    )
-                raise ScenarioError(
-                    f"robots[{j}].{what} {arr[j].tolist()} overlaps robots[{i}].{what} "
-                    f"{arr[i].tolist()}: centres {gap + need:.6g} m apart, need > {need:.6g} m "
-                    f"(the sum of their radii)"
-                )
-        return arr
-
-    def sample_free(self, rng: np.random.Generator, n: int, *, margin: float = 0.0) -> np.ndarray:
-        """Uniform random free configurations, every gap above ``margin`` (m), ``(n, N, 2)``.
-
-        Raises:
-            ScenarioError: Rejection sampling found fewer than ``n`` in 1000 rounds.
-        """
-        out = np.empty((0, self.n_robots, 2))
-        for _ in range(1000):
-            p = np.stack([w.sample_free(rng, 4 * n, margin=margin) for w in self.worlds], axis=1)
-            ok = np.all(self.pairwise_clearance(p) > margin, axis=-1)
-            out = np.concatenate([out, p[ok]])
-            if len(out) >= n:
-                return out[:n]
-        raise ScenarioError(
-            f"robots: found only {len(out)} of {n} free configurations with margin {margin} m; "
-            f"the robots barely fit"
-        )
+from controllers.multi_world import MultiRobotWorld
 
 
 @dataclass(frozen=True)
@@ -322,6 +162,12 @@ class MultiNavigationFunction:
 
     # -- public ------------------------------------------------------------------------------
 
+    def log_value_and_gradient(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Log of phi and the gradient of phi in one pass (``-log(1 - phi)`` shaping needs both)."""
+        arr, single = self._batch(q)
+        log_phi, grad = self._evaluate(arr, want_grad=True)
+        return (log_phi[0], grad[0]) if single else (log_phi, grad)
+
     def log_value(self, q: np.ndarray) -> np.ndarray:
         """Log of phi at configurations ``(N, 3)`` or ``(m, N, 3)``; shape ``()`` or ``(m,)``."""
         arr, single = self._batch(q)
@@ -401,7 +247,12 @@ def _as_config(x: np.ndarray) -> Configuration:
 
 
 def check_k_multi(
-    nav: MultiNavigationFunction, *, samples: int = 256, iterations: int = 1500, seed: int = 0
+    nav: MultiNavigationFunction,
+    *,
+    samples: int = 512,
+    iterations: int = 1500,
+    seed: int = 0,
+    starts: np.ndarray | None = None,
 ) -> MultiKCheck:
     """Look for local minima of the multi-robot phi other than the goal, from random starts.
 
@@ -413,14 +264,21 @@ def check_k_multi(
     1e-3 rho of the goal converged. The rest are polished by L-BFGS in normalised units; a
     polished point more than 1e-2 rho from the goal is a spurious minimum if the Hessian of
     log phi there (central differences of the analytic gradient) is positive definite, and a
-    saddle otherwise. Gradient descent reaches a saddle only from a set of measure zero, so
-    saddles show up only as slow descents; they are reported, they do not fail the check.
+    saddle otherwise (descents that stall within 1e-2 rho of one already polished share its
+    verdict). Gradient descent reaches a saddle only from a set of measure zero, so saddles show
+    up only as slow descents; they are reported, they do not fail the check.
+
+    The check is a random search: a minimum whose basin holds a fraction p of the free
+    configurations is missed with probability (1 - p)^samples (p = 1 % at 512 samples: 0.6 %).
+    Passing a run's own start in ``starts`` checks where that run goes first.
 
     Args:
         nav: The multi-robot navigation function.
         samples: Number of random starts.
         iterations: Descent steps before the polish.
         seed: Seed of the starts.
+        starts: Further starts, positions ``(s, N, 2)`` or poses ``(s, N, 3)`` (m), e.g. the
+            start of a run; they must be free.
 
     Returns:
         The finding as a :class:`MultiKCheck`.
@@ -432,6 +290,10 @@ def check_k_multi(
     goal = nav.goals[:, :2]
     rng = np.random.default_rng(seed)
     x = world.sample_free(rng, samples, margin=5e-3 * rho)
+    if starts is not None:
+        extra = np.asarray(starts, dtype=float)
+        x = np.concatenate([x, extra.reshape(-1, n, extra.shape[-1])[..., :2]])
+    total = len(x)
 
     def full(p: np.ndarray) -> np.ndarray:
         return np.concatenate([p, np.broadcast_to(nav.goals[:, 2:], p.shape[:-1] + (1,))], -1)
@@ -442,8 +304,8 @@ def check_k_multi(
         return log_phi, grad[..., :2] / phi[:, None, None]  # d log phi = grad phi / phi
 
     fx, gx = f_and_g(x)
-    step = np.full(samples, 0.05 * rho)
-    active = np.ones(samples, dtype=bool)
+    step = np.full(total, 0.05 * rho)
+    active = np.ones(total, dtype=bool)
     for _ in range(iterations):
         idx = np.flatnonzero(active)
         if idx.size == 0:
@@ -458,19 +320,25 @@ def check_k_multi(
         step[idx] = np.where(better, np.minimum(step[idx] * 1.2, 0.05 * rho), step[idx] * 0.5)
         dist = np.linalg.norm((x[idx] - goal).reshape(idx.size, -1), axis=1)
         active[idx[(dist <= 1e-3 * rho) | (step[idx] < 1e-12 * rho)]] = False
-    dist = np.linalg.norm((x - goal).reshape(samples, -1), axis=1)
+    dist = np.linalg.norm((x - goal).reshape(total, -1), axis=1)
     converged = dist <= 1e-3 * rho
     spurious: list[np.ndarray] = []
     saddles: list[np.ndarray] = []
+    verdicts: list[tuple[np.ndarray, bool]] = []  # (stalled end, reached the goal after polish)
 
     def f_norm(z: np.ndarray) -> tuple[float, np.ndarray]:
         lp, gp = f_and_g((c0 + rho * z.reshape(n, 2))[None])
         return float(lp[0]), gp[0].ravel() * rho
 
     for i in np.flatnonzero(~converged):
+        seen = [v for end, v in verdicts if np.linalg.norm(x[i] - end) <= 1e-2 * rho]
+        if seen:
+            converged[i] = seen[0]
+            continue
         res = optimize.minimize(f_norm, ((x[i] - c0) / rho).ravel(), jac=True, method="L-BFGS-B")
         p = c0 + rho * res.x.reshape(n, 2)
-        if np.linalg.norm(p - goal) <= 1e-2 * rho:
+        verdicts.append((x[i].copy(), bool(np.linalg.norm(p - goal) <= 1e-2 * rho)))
+        if verdicts[-1][1]:
             converged[i] = True
             continue
         if not np.all(world.clearance(p) > 0) or not np.all(world.pairwise_clearance(p) > 0):
@@ -486,7 +354,7 @@ def check_k_multi(
     return MultiKCheck(
         k=float(nav.k),
         ok=not spurious,
-        n_samples=samples,
+        n_samples=total,
         n_converged=int(converged.sum()),
         spurious_minima=tuple(_as_config(p) for p in spurious),
         saddles=tuple(_as_config(p) for p in saddles),
@@ -499,10 +367,13 @@ def choose_k_multi(
     *,
     k_max: float = 50.0,
     step: float = 1.0,
-    samples: int = 256,
+    samples: int = 512,
     seed: int = 0,
+    starts: np.ndarray | None = None,
 ) -> tuple[MultiNavigationFunction, MultiKCheck]:
     """Validate ``nav.k`` and raise it by ``step`` until :func:`check_k_multi` passes.
+
+    ``samples``, ``seed`` and ``starts`` are passed on to :func:`check_k_multi`.
 
     Returns:
         The function with the first passing k, and the check (``tried`` lists every k).
@@ -514,7 +385,7 @@ def choose_k_multi(
     k = float(nav.k)
     result = None
     while k <= k_max:
-        result = check_k_multi(nav.with_k(k), samples=samples, seed=seed)
+        result = check_k_multi(nav.with_k(k), samples=samples, seed=seed, starts=starts)
         tried.append(k)
         if result.ok:
             return nav.with_k(k), MultiKCheck(**{**result.__dict__, "tried": tuple(tried)})

@@ -163,8 +163,9 @@ def simulate_multi(
         controller: A :class:`MultiController`; the axes of the previous instant are passed as
             ``previous`` (hysteresis).
         error_model: One error for all robots or a sequence of N: :class:`ErrorModel` (e.g. a
-            :class:`~controllers.PaperError` with that robot's limits), a deterministic ``e(u)``
-            ``(1, 3) -> (1, 3)``, or None.
+            :class:`~controllers.PaperError` with that robot's limits), a deterministic ``e(u)``,
+            or None. One model is called once per instant with all N rows ``(N, 3)``; a
+            sequence calls robot i's model with its row ``(1, 3)``, in index order.
         q0: Start poses ``(N, 3)`` (m, m, rad), a free configuration.
         dt: Control period (s).
         t_end: Duration (s).
@@ -188,6 +189,7 @@ def simulate_multi(
         raise ValueError(f"stop_distance must be >= 0 m or None, got {stop_distance}")
     steps = int(round(t_end / dt))
     errs = _error_models(error_model, n)
+    shared = all(err is errs[0] for err in errs)
     rng = np.random.default_rng(seed)
     pairs = world.pairs
     q = np.empty((steps + 1, n, 3))
@@ -208,8 +210,11 @@ def simulate_multi(
         if np.any(clear[i] <= 0) or np.any(pclear[i] <= 0) or done or i == steps:
             last = i
             break
-        for r in range(n):
-            e[i, r] = errs[r].sample(u[i, r : r + 1], rng)[0]
+        if shared:  # one model: one call for all rows (PaperError: the same draws as N calls)
+            e[i] = errs[0].sample(u[i], rng)
+        else:
+            for r in range(n):
+                e[i, r] = errs[r].sample(u[i, r : r + 1], rng)[0]
         q[i + 1] = se2_step(q[i], u[i] + e[i], dt)
     sl = slice(0, last + 1)
     t = np.arange(last + 1) * dt

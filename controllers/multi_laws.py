@@ -71,9 +71,9 @@ def _axis_scales(nav: MultiNavigationFunction, argmax: Argmax) -> np.ndarray:
 
 
 def _body_gradients(nav: MultiNavigationFunction, q: np.ndarray, shaping: Shaping) -> np.ndarray:
-    grad = nav.gradient(q)
+    log_phi, grad = nav.log_value_and_gradient(q)
     if shaping is Shaping.LOG:
-        grad = log_shaped(grad, nav.log_value(q))
+        grad = log_shaped(grad, log_phi)
     return to_body_frame(grad, q[..., 2])
 
 
