@@ -8,6 +8,7 @@ from typing import Protocol
 
 import numpy as np
 
+from controllers.errors import ScenarioError
 from controllers.laws import Controller
 from controllers.navigation import NavigationFunction
 from controllers.se2 import se2_step, wrap_angle
@@ -103,12 +104,41 @@ class KinematicResult:
         }
 
 
-def _check_times(dt: float, t_end: float) -> int:
+MAX_STEPS = 10_000_000
+"""Most control periods a kinematic run may have.
+
+:func:`simulate` records 10 numbers per period (pose, command and error, 3 floats each, and the
+favoured axis), :data:`BYTES_PER_STEP` bytes: 0.8 GB at this count.
+"""
+BYTES_PER_STEP = 80
+
+
+def step_count(dt: float, t_end: float, *, dt_name: str = "dt", t_end_name: str = "t_end"
+               ) -> int:
+    """Control periods of a run of ``t_end`` seconds at period ``dt`` (``round(t_end / dt)``).
+
+    Args:
+        dt: Control period, s, finite and > 0.
+        t_end: Duration, s, finite and >= 0.
+        dt_name: Name of ``dt`` in messages (e.g. ``"controller.dt"``).
+        t_end_name: Name of ``t_end`` in messages.
+
+    Raises:
+        ScenarioError: A value out of range, or more than :data:`MAX_STEPS` periods (the message
+            gives the memory the run would need).
+    """
     if not (math.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be > 0 s, got {dt}")
+        raise ScenarioError(f"{dt_name} must be > 0 s, got {dt}")
     if not (math.isfinite(t_end) and t_end >= 0):
-        raise ValueError(f"t_end must be >= 0 s, got {t_end}")
-    return int(round(t_end / dt))
+        raise ScenarioError(f"{t_end_name} must be >= 0 s, got {t_end}")
+    ratio = t_end / dt
+    if not ratio <= MAX_STEPS + 0.5:
+        size = "more than can be counted" if math.isinf(ratio) else \
+            f"{ratio:.3g} periods, {ratio * BYTES_PER_STEP / 1e9:.3g} GB"
+        raise ScenarioError(
+            f"{t_end_name} = {t_end:g} s at {dt_name} = {dt:g} s is too long a run ({size}); "
+            f"the limit is {MAX_STEPS:,} periods ({MAX_STEPS * BYTES_PER_STEP / 1e9:g} GB)")
+    return int(round(ratio))
 
 
 def simulate(
@@ -145,7 +175,7 @@ def simulate(
     Returns:
         The sampled trajectory and its summary.
     """
-    steps = _check_times(dt, t_end)
+    steps = step_count(dt, t_end)
     err = as_error_model(error_model)
     rng = np.random.default_rng(seed)
     q = np.empty((steps + 1, 3))
@@ -226,7 +256,7 @@ def simulate_batch(
 
     Stops early once every run has met the tolerances or collided.
     """
-    steps = _check_times(dt, t_end)
+    steps = step_count(dt, t_end)
     err = as_error_model(error_model)
     rng = np.random.default_rng(seed)
     q = np.array(q0, dtype=float).reshape(-1, 3)

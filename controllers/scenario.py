@@ -11,13 +11,22 @@ from typing import Any
 import numpy as np
 
 from controllers.errors import ScenarioError
+from controllers.kinematic import step_count
 from controllers.laws import Argmax, FavouredController, Shaping, WholeSpaceController
 from controllers.navigation import NavigationFunction
 from controllers.velocity_error import PaperError, Spread
-from controllers.world import Disc, SphereWorld
+from controllers.world import MAX_OBSTACLES, Disc, SphereWorld
 
 CONTROLLERS = ("favoured", "whole-space")
 """The laws a scenario can make (:meth:`Scenario.make_controller`)."""
+
+MAX_HEADING_LENGTH = 10.0
+"""``navigation.heading_length`` at most this many free workspace radii.
+
+L_theta turns a heading error into a length (by default the robot's radius, the arc its rim
+sweeps); at 10 radii a tenth of a radian of heading already weighs as much as the whole
+workspace, and a far longer one overflows the navigation function's heading term.
+"""
 
 
 @dataclass(frozen=True)
@@ -125,14 +134,38 @@ def table(data: dict[str, Any], key: str, required: bool) -> dict[str, Any]:
     return val
 
 
+def only_keys(tab: dict[str, Any], known: tuple[str, ...], where: str) -> dict[str, Any]:
+    """``tab`` itself, after refusing any key not in ``known`` (a ScenarioError naming it)."""
+    unknown = sorted(str(k) for k in set(tab) - set(known))
+    if unknown:
+        raise ScenarioError(f"unknown key {where}.{unknown[0]} (known: {', '.join(known)})")
+    return tab
+
+
 def number(tab: dict[str, Any], key: str, where: str) -> float:
     """``tab[key]`` as a finite float (not a bool), else a ScenarioError naming ``where.key``."""
     if key not in tab:
         raise ScenarioError(f"missing {where}.{key}")
     val = tab[key]
-    if isinstance(val, bool) or not isinstance(val, int | float) or not math.isfinite(val):
-        raise ScenarioError(f"{where}.{key} must be a finite number, got {val!r}")
+    if not _is_finite(val):
+        raise ScenarioError(f"{where}.{key} must be a finite number, got {_short(val)}")
     return float(val)
+
+
+def _is_finite(val: object) -> bool:
+    """A finite int or float (not a bool); an int too large for a float is not."""
+    if isinstance(val, bool) or not isinstance(val, int | float):
+        return False
+    try:
+        return math.isfinite(float(val))
+    except OverflowError:
+        return False
+
+
+def _short(val: object) -> str:
+    """``repr(val)``, cut to 80 characters for a one-line message."""
+    text = repr(val)
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def vector(tab: dict[str, Any], key: str, where: str, n: int) -> tuple[float, ...]:
@@ -143,10 +176,9 @@ def vector(tab: dict[str, Any], key: str, where: str, n: int) -> tuple[float, ..
     if (
         not isinstance(val, list)
         or len(val) != n
-        or any(isinstance(v, bool) or not isinstance(v, int | float) for v in val)
-        or not all(math.isfinite(v) for v in val)
+        or not all(_is_finite(v) for v in val)
     ):
-        raise ScenarioError(f"{where}.{key} must be {n} finite numbers, got {val!r}")
+        raise ScenarioError(f"{where}.{key} must be {n} finite numbers, got {_short(val)}")
     return tuple(float(v) for v in val)
 
 
@@ -167,12 +199,13 @@ def settings(cls: type, tab: dict[str, Any], where: str) -> Any:
             kwargs[key] = vector(tab, key, where, len(default))
         elif isinstance(default, str):
             if not isinstance(val, str):
-                raise ScenarioError(f"{where}.{key} must be a string, got {val!r}")
+                raise ScenarioError(f"{where}.{key} must be a string, got {_short(val)}")
             kwargs[key] = val
         elif isinstance(default, int) and not isinstance(default, bool):
             low = 0 if key == "seed" else 1
             if isinstance(val, bool) or not isinstance(val, int) or val < low:
-                raise ScenarioError(f"{where}.{key} must be an integer >= {low}, got {val!r}")
+                raise ScenarioError(f"{where}.{key} must be an integer >= {low}, got "
+                                    f"{_short(val)}")
             kwargs[key] = val
         else:
             kwargs[key] = number(tab, key, where)
@@ -198,11 +231,16 @@ def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
     unknown = sorted(str(k) for k in set(data) - known)
     if unknown:
         raise ScenarioError(f"unknown table [{unknown[0]}] (known: {', '.join(sorted(known))})")
-    ws = table(data, "workspace", True)
-    robot = table(data, "robot", True)
+    ws = only_keys(table(data, "workspace", True), ("center", "radius"), "workspace")
+    robot = only_keys(table(data, "robot", True), ("radius", "start", "goal"), "robot")
     obstacles = data.get("obstacles", [])
     if not isinstance(obstacles, list) or not all(isinstance(o, dict) for o in obstacles):
         raise ScenarioError("obstacles must be an array of tables [[obstacles]]")
+    if len(obstacles) > MAX_OBSTACLES:
+        raise ScenarioError(f"{len(obstacles)} obstacles are more than the {MAX_OBSTACLES} a "
+                            f"world may have")
+    for i, o in enumerate(obstacles):
+        only_keys(o, ("center", "radius"), f"obstacles[{i}]")
     discs = tuple(
         Disc(vector(o, "center", f"obstacles[{i}]", 2), number(o, "radius", f"obstacles[{i}]"))
         for i, o in enumerate(obstacles)
@@ -238,6 +276,16 @@ def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
         raise ScenarioError(f"controller.dt must be > 0 s, got {scen.controller.dt}")
     if not scen.simulation.t_end > 0:
         raise ScenarioError(f"simulation.t_end must be > 0 s, got {scen.simulation.t_end}")
+    hl = scen.navigation.heading_length
+    if hl is not None and not hl <= MAX_HEADING_LENGTH * world.free_radius:
+        raise ScenarioError(
+            f"navigation.heading_length = {hl:g} m is longer than {MAX_HEADING_LENGTH:g} x the "
+            f"free workspace radius ({world.free_radius:g} m); give a length near the robot's")
+    periods = step_count(scen.controller.dt, scen.simulation.t_end, dt_name="controller.dt",
+                         t_end_name="simulation.t_end")
+    if periods < 1:
+        raise ScenarioError(f"simulation.t_end = {scen.simulation.t_end:g} s is shorter than one "
+                            f"control period, controller.dt = {scen.controller.dt:g} s")
     # Build the objects once so every setting is checked here, at the boundary.
     nav = scen.navigation_function()
     for kind in CONTROLLERS:
@@ -261,7 +309,7 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise ScenarioError(f"scenario {str(p)!r} is not UTF-8 text") from None
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
+    except (tomllib.TOMLDecodeError, ValueError) as exc:  # ValueError: an integer too long
         raise ScenarioError(f"scenario {str(p)!r} is not valid TOML: {exc}") from None
     return data
 

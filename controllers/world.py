@@ -24,12 +24,14 @@ class Disc:
     radius: float
 
 
-MAX_OBSTACLES = 2000
+MAX_OBSTACLES = 10_000
 """Most obstacles a world may have.
 
-Every evaluation of the navigation function and of the clearance costs one term per obstacle, and
-the MuJoCo scene has one body per obstacle; at this count a world loads and validates in well
-under a second (README, "Refusals and exit statuses").
+Validation is O(m log m) (a KD-tree, :func:`_first_overlaps`): a scenario of 10,000 obstacles
+loads in about 0.3 s; but every evaluation of the navigation function and of the clearance costs
+one term per obstacle (about 2-5 ms per pose at this count, against 0.1 ms at 100), so a
+kinematic run of 2000 control periods takes seconds. The MuJoCo scene takes fewer
+(``stickslip_mj.physics.world_scene.MAX_SCENE_OBSTACLES``).
 """
 
 _DENSE = 64  # candidate pairs per obstacle above which the plain blockwise scan is used

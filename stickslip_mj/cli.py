@@ -22,11 +22,11 @@ import threading
 from collections.abc import Iterator, Sequence
 
 from controllers import ScenarioError
-from stickslip_mj.commands import calibrate, demo, drive, errormap, navigate, render
+from stickslip_mj.commands import calibrate, demo, drive, errormap, navigate, render, study
 from stickslip_mj.errors import SimulationError, UserError
 
 # Subcommand modules, in the order `stickslip --help` lists them.
-COMMANDS = (drive, navigate, calibrate, errormap, render, demo)
+COMMANDS = (drive, navigate, calibrate, errormap, study, render, demo)
 
 
 class Terminated(KeyboardInterrupt):

@@ -33,8 +33,8 @@ STAGING_PREFIX = ".stickslip-staging-"
 TEST_PAUSE_ENV = "STICKSLIP_TEST_PAUSE"
 """Test-only: ``STAGE=SECONDS[,STAGE=SECONDS...]`` makes :func:`pause` sleep at named stages.
 
-tests/test_interrupt.py uses it to send signals at known points of a command; nothing else
-sets it.
+tests/test_interrupt.py uses it to send signals at known points of ``stickslip navigate``
+(stages ``loaded``, ``simulated``, ``trajectory``, ``figure``, ``commit``); nothing else sets it.
 """
 
 
@@ -114,6 +114,19 @@ def output_set(target: str | os.PathLike) -> Iterator[pathlib.Path]:
         raise
 
 
+@contextlib.contextmanager
+def writing(path: str | os.PathLike) -> Iterator[None]:
+    """Around the writing of one output file (itself written atomically, stickslip_mj.files).
+
+    Raises:
+        UserError: The OS refused to write it (a full disk, a folder that went away).
+    """
+    try:
+        yield
+    except OSError as exc:
+        raise UserError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from None
+
+
 def _commit(staging: pathlib.Path, target: pathlib.Path) -> None:
     """Move the staged files into ``target`` (see :func:`output_set`)."""
     if not target.exists():
@@ -179,13 +192,19 @@ def check_finite(data: Any) -> None:
 
 
 def pause(stage: str) -> None:
-    """Test-only: sleep at a named stage when :data:`TEST_PAUSE_ENV` asks for it."""
+    """Test-only: sleep at a named stage when :data:`TEST_PAUSE_ENV` asks for it.
+
+    Before sleeping it writes ``test pause at STAGE`` to stderr, so a test knows where the
+    command is when it sends a signal.
+    """
     spec = os.environ.get(TEST_PAUSE_ENV)
     if not spec:
         return
+    import sys
     import time
 
     for item in spec.split(","):
         name, _, seconds = item.partition("=")
         if name.strip() == stage:
+            print(f"test pause at {stage}", file=sys.stderr, flush=True)
             time.sleep(float(seconds))

@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from controllers import Disc, ScenarioError, SphereWorld, random_world
+from controllers.world import MAX_OBSTACLES, _first_overlaps, _first_overlaps_dense
 from stickslip_mj.closed_loop.scenario import load_scenario, scenario_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -72,6 +73,30 @@ BAD = {
     "unknown key": (lambda d: d["controller"].update(speed=1.0), "controller.speed"),
     "missing goal": (lambda d: d["robot"].pop("goal"), "robot.goal"),
     "missing workspace": (lambda d: d.pop("workspace"), "[workspace]"),
+    "unknown obstacle key": (lambda d: d["obstacles"][1].update(colour="red"),
+                             "unknown key obstacles[1].colour"),
+    "unknown workspace key": (lambda d: d["workspace"].update(centre=[0, 0]),
+                              "unknown key workspace.centre"),
+    "unknown robot key": (lambda d: d["robot"].update(speed=1.0), "unknown key robot.speed"),
+    "integer beyond a float": (lambda d: d["workspace"].update(radius=10**400),
+                               "workspace.radius must be a finite number"),
+    "t_end under one period": (lambda d: d["simulation"].update(t_end=0.004),
+                               "shorter than one control period"),
+    "dt = 1e-300": (lambda d: d["controller"].update(dt=1e-300), "too long a run"),
+    "t_end = 1e12": (lambda d: d["simulation"].update(t_end=1e12), "GB"),
+    "negative u_max_cap": (lambda d: d.update(physics={"u_max_cap": [-1.0, 0.01, 0.5]}),
+                           "physics.u_max_cap"),
+    "NaN u_max_cap": (lambda d: d.update(physics={"u_max_cap": [math.nan, 0.01, 0.5]}),
+                      "physics.u_max_cap"),
+    "control period not whole records": (
+        lambda d: d.update(physics={"control_period": 0.0100001}), "physics.control_period"),
+    "physics t_end under one period": (lambda d: d.update(physics={"t_end": 0.001}),
+                                       "physics.t_end"),
+    "unknown preset": (lambda d: d.update(physics={"preset": "ideal"}), "physics.preset"),
+    "camera noise beyond the workspace": (
+        lambda d: d.update(camera={"sigma_xy": 1.0}), "camera.sigma_xy must be at most 0.06"),
+    "heading length beyond the workspace": (
+        lambda d: d["navigation"].update(heading_length=1e300), "navigation.heading_length"),
 }
 
 
@@ -108,3 +133,64 @@ def test_random_worlds_are_valid_and_sample_free_points(seed, n):
     assert np.all(w.clearance(p) > 1e-4)
     # Rebuilding from its parts re-runs validation (it must pass).
     SphereWorld(w.workspace, w.obstacles, w.robot_radius)
+
+
+def test_u_max_cap_takes_inf_as_no_cap():
+    s = scenario_from_dict(_with(lambda d: d.update(physics={"u_max_cap": [math.inf, 0.004,
+                                                                          math.inf]})))
+    assert s.physics.u_max_cap == (math.inf, 0.004, math.inf)
+
+
+def _grid_world(m: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """m obstacles on a square grid of pitch 1 mm, radius 0.2 mm, robot 0.1 mm: 0.4 mm gaps."""
+    side = int(math.ceil(math.sqrt(m)))
+    xs = (np.arange(side) - (side - 1) / 2) * 1e-3
+    c = np.stack(np.meshgrid(xs, xs), -1).reshape(-1, 2)[:m]
+    return c, np.full(m, 2e-4), 1e-4
+
+
+def test_ten_thousand_obstacles_load_and_one_more_is_refused():
+    c, r, robot = _grid_world(10_000)
+    ws = Disc((0.0, 0.0), 0.08)  # the grid spans +-50 mm
+    obstacles = tuple(Disc(tuple(map(float, ci)), float(ri)) for ci, ri in zip(c, r, strict=True))
+    w = SphereWorld(ws, obstacles, robot)
+    assert len(w.obstacles) == MAX_OBSTACLES
+    with pytest.raises(ScenarioError, match="more than the 10000"):
+        SphereWorld(ws, (*obstacles, Disc((0.07, 0.0), 1e-4)), robot)
+    # Two touching once inflated: the first pair in the order of the file is named.
+    moved = list(obstacles)
+    moved[5000] = Disc((obstacles[5001].center[0] - 5e-4, obstacles[5001].center[1]), 2e-4)
+    with pytest.raises(ScenarioError, match=r"obstacles\[5001\] and obstacles\[5000\] overlap"):
+        SphereWorld(ws, tuple(moved), robot)
+
+
+def _first_overlaps_by_loops(c, r, robot):
+    """The plain O(m^2) loop the world once ran, as the reference."""
+    out = np.full(len(c), -1)
+    for i in range(len(c)):
+        for j in range(i):
+            if float(np.linalg.norm(c[i] - c[j])) <= r[i] + r[j] + 2 * robot:
+                out[i] = j
+                break
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(0, 40), touching=st.booleans())
+def test_the_overlap_check_finds_what_the_pairwise_loop_finds(seed, m, touching):
+    rng = np.random.default_rng(seed)
+    c = rng.uniform(-0.05, 0.05, (m, 2))
+    r = rng.uniform(1e-4, 1e-2, m) * rng.random() ** 3  # from sparse to heavily overlapping
+    robot = float(rng.uniform(0, 3e-3))
+    if touching and m > 3:  # exactly touching once inflated counts as an overlap
+        c[3] = c[1] + [r[1] + r[3] + 2 * robot, 0.0]
+    expected = _first_overlaps_by_loops(c, r, robot)
+    first = np.flatnonzero(expected >= 0)
+    for found in (_first_overlaps(c, r, robot), _first_overlaps_dense(c, r, robot)):
+        if first.size:  # validation stops at the first overlapping obstacle
+            k = first[0]
+            assert np.array_equal(found[:k + 1], expected[:k + 1])
+        else:
+            assert np.all(found == -1)
+    assert np.array_equal(_first_overlaps(c, r, robot), expected)  # the KD-tree finds them all
+

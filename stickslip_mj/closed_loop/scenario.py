@@ -198,6 +198,21 @@ def _check_ranges(scen: PhysicsScenario) -> None:
     for where, val, unit in at_least_zero:
         if not val >= 0:
             raise ScenarioError(f"{where} must be >= 0 {unit}".rstrip() + f", got {val}")
+    # Noise beyond these is no sensor and no model: a position error wider than the workspace, a
+    # heading error beyond half a turn, a velocity error ten times the velocity.
+    ws = scen.world.workspace.radius
+    at_most = [
+        ("camera.sigma_xy", c.sigma_xy, ws, "m, the workspace radius"),
+        ("camera.sigma_theta", c.sigma_theta, math.pi, "rad"),
+        ("estimator.process_noise_xy", e.process_noise_xy, ws,
+         "m/sqrt(s), the workspace radius"),
+        ("estimator.process_noise_theta", e.process_noise_theta, math.pi, "rad/sqrt(s)"),
+        ("estimator.velocity_noise_ratio", e.velocity_noise_ratio, 10.0, ""),
+    ]
+    for where, val, high, unit in at_most:
+        if not val <= high:
+            raise ScenarioError(f"{where} must be at most {high:g}"
+                                + (f" ({unit})" if unit else "") + f", got {val}")
     _check_timing(p)
     for where, val in (("camera.width", c.width), ("camera.height", c.height)):
         if val > MAX_SIZE:

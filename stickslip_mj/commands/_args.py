@@ -11,8 +11,12 @@ from __future__ import annotations
 import math
 import os
 import pathlib
+import tempfile
 
+from stickslip_mj.closed_loop.scenario import PhysicsScenario
 from stickslip_mj.errors import UserError
+from stickslip_mj.physics.model import build_model
+from stickslip_mj.physics.sim import check_record_size
 
 MIN_STEPS_PER_CYCLE = 20
 """Timesteps a drive cycle must span at least: the sawtooth's ramp and flyback need them."""
@@ -22,6 +26,18 @@ MAX_SEED = 2**63 - 1
 
 MAX_THREADS = 256
 """Most worker threads a command may ask for (more than simulations or cores buy nothing)."""
+
+MAX_CALIBRATION_GRID = 100
+"""Most frequencies per half-direction ``calibrate --grid`` takes (6 runs of 0.11 s each)."""
+
+MAX_ERRORMAP_GRID = 64
+"""Most points per axis ``errormap --grid`` takes (N x N runs of 0.11 s: 4096 at this bound)."""
+
+MAX_AXIS_POINTS = 100
+"""Most points per favoured half-direction ``errormap --axis-points`` takes (6 runs each)."""
+
+MAX_MARGIN = 10.0
+"""Largest ``errormap --margin``: c_ij = (1 + margin) x the measured ratio, 11 times at this."""
 
 
 def _shown(value: object) -> str:
@@ -104,6 +120,17 @@ def threads(flag: str, value: int) -> int:
     return integer(flag, value, low=0, high=MAX_THREADS)
 
 
+def _writable(flag: str, path: pathlib.Path, folder: pathlib.Path) -> None:
+    """Refuse ``path`` unless a file can be made in ``folder`` (tried: a probe file, removed)."""
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".stickslip-probe-")
+    except OSError as exc:
+        raise UserError(f"{flag} {str(path)!r}: cannot write in {str(folder)!r} "
+                        f"({exc.strerror or exc})") from None
+    os.close(fd)
+    os.unlink(probe)
+
+
 def _creatable(flag: str, path: pathlib.Path) -> None:
     """Refuse a path whose nearest existing ancestor is not a writable folder."""
     folder = path.parent
@@ -111,9 +138,7 @@ def _creatable(flag: str, path: pathlib.Path) -> None:
         folder = folder.parent
     if not folder.is_dir():
         raise UserError(f"{flag} {str(path)!r}: {str(folder)!r} is a file, not a folder")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise UserError(f"{flag} {str(path)!r}: cannot write in {str(folder)!r} (permission "
-                        f"denied)")
+    _writable(flag, path, folder)
 
 
 def output_file(flag: str, path: str | os.PathLike, *, suffix: str | None = None
@@ -155,8 +180,7 @@ def output_dir(flag: str, path: str | os.PathLike) -> pathlib.Path:
     if p.exists() and not p.is_dir():
         raise UserError(f"{flag} {text!r} is an existing file; give a folder")
     if p.is_dir():
-        if not os.access(p, os.W_OK | os.X_OK):
-            raise UserError(f"{flag} {text!r}: cannot write in this folder (permission denied)")
+        _writable(flag, p, p)
     else:
         _creatable(flag, p)
     return p
@@ -184,3 +208,31 @@ def drive_frequency(flag: str, frequency: float, *, timestep: float, duration: f
     return number(flag, frequency, low=low, high=high, unit="Hz",
                   why=f"at most 1/({MIN_STEPS_PER_CYCLE} timesteps of {timestep:g} s); at least "
                       f"one cycle in the measured {duration:g} s")
+
+
+def physics_run(flag: str, t_end: float | None, scenario: PhysicsScenario, *,
+                preset: str | None, runs: int) -> None:
+    """The duration of closed-loop physics runs: one control period at least, records in memory.
+
+    Args:
+        flag: The option giving ``t_end`` (``"--t-end"``).
+        t_end: The duration asked for, s (already checked finite and > 0), or None for the
+            scenario's ``physics.t_end``.
+        scenario: The scenario (its ``[physics]`` control period and record_every).
+        preset: The robot preset (None: the scenario's).
+        runs: Simulations in the batch.
+
+    Raises:
+        UserError: Shorter than a control period, or records too large for memory
+            (:func:`stickslip_mj.physics.sim.check_record_size`, estimated on the robot's model;
+            the run checks its own scene again when it starts).
+    """
+    p = scenario.physics
+    if t_end is not None:
+        number(flag, t_end, low=p.control_period, unit="s",
+               why=f"at least one control period, physics.control_period = "
+                   f"{p.control_period:g} s")
+    model = build_model(preset or p.preset).model
+    duration = p.t_end if t_end is None else t_end
+    check_record_size(model, nsim=runs, nstep=duration / model.opt.timestep,
+                      record_every=p.record_every, contacts=True)

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 
-from stickslip_mj.errors import UserError
+from stickslip_mj.commands import _args, _sweep
 from stickslip_mj.maps.calibration import DEFAULT_GRID, HALF_DIRECTIONS, calibrate
+from stickslip_mj.maps.tasks import swept_measure
+from stickslip_mj.outputs import json_text, writing
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.params import DEFAULT_PRESET, PRESET_NAMES
 from stickslip_mj.progress import Progress
@@ -25,27 +26,31 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--grid", type=int, default=DEFAULT_GRID, metavar="N",
                    help=f"frequencies per half-direction (default {DEFAULT_GRID})")
     p.add_argument("--nthread", type=int, default=0, help="worker threads (0: all cores)")
+    _sweep.add_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Calibrate and write the map."""
-    if args.grid < 2:
-        raise UserError(f"--grid {args.grid} is not accepted; give an integer >= 2")
-    if args.nthread < 0:
-        raise UserError(f"--nthread {args.nthread} is not accepted; give 0 (all cores) or more")
-    out = args.out or f"map_{args.preset}.npz"
-    if not out.endswith(".npz"):
-        raise UserError(f"--out {out!r}: give a file name ending in .npz")
+    """Calibrate and write the map; every argument is checked before it runs."""
+    _args.integer("--grid", args.grid, low=2, high=_args.MAX_CALIBRATION_GRID)
+    _args.threads("--nthread", args.nthread)
+    out = args.out if args.out is not None else f"map_{args.preset}.npz"
+    _args.output_file("--out", out, suffix=".npz")
+    sched = _sweep.scheduler(args)
     built = build_model(args.preset)
-    with Progress(f"calibrate {args.preset}", enabled=not args.json) as progress:
-        inv = calibrate(built, grid=args.grid, nthread=args.nthread, progress=progress)
-    inv.save(out)
+    with _sweep.sweeper(sched) as sweeper, \
+            Progress(f"calibrate {args.preset}", enabled=not args.json) as progress:
+        measurer = swept_measure(sweeper, resume=_sweep.resume_dir(args),
+                                 settings=dict(preset=args.preset, grid=args.grid))
+        inv = calibrate(built, grid=args.grid, nthread=args.nthread, progress=progress,
+                        measurer=measurer)
+    text = json_text(dict(map=out, provenance=inv.provenance, u_limits=inv.u_limits.tolist(),
+                          mode_switch=inv.mode_switch.tolist(), table=inv.table()))
+    with writing(out):
+        inv.save(out)
     if args.json:
-        print(json.dumps(dict(map=out, provenance=inv.provenance,
-                              u_limits=inv.u_limits.tolist(),
-                              mode_switch=inv.mode_switch.tolist(), table=inv.table())))
+        print(text)
         return 0
     print(f"preset {args.preset}: inverse map written to {out}")
     print(f"  u_limits  x {inv.u_limits[0] * 1e3:.3f} mm/s, y {inv.u_limits[1] * 1e3:.3f} mm/s, "

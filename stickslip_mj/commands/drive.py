@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 
-from stickslip_mj.errors import UserError
+from stickslip_mj.commands import _args
 from stickslip_mj.maps.measure import Timing, steady_motion
+from stickslip_mj.outputs import json_text, writing
 from stickslip_mj.physics.drive import Axis, AxisCommand, validate_stepping
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.params import DEFAULT_PRESET, PRESET_NAMES, get_preset, override
@@ -49,23 +49,21 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the drive and print its summary."""
+    """Run the drive and print its summary; every argument is checked before it runs."""
+    if args.out is not None:
+        _args.output_file("--out", args.out, suffix=".npz")
+    _args.number("--duration", args.duration, low=0.0, low_open=True, unit="s")
+    for name in ("soft_start", "settle"):
+        _args.number(f"--{name.replace('_', '-')}", getattr(args, name), low=0.0, unit="s")
     preset = get_preset(args.preset)
     for assignment in args.set:
         preset = override(preset, assignment)
     built = build_model(preset)
     robot = built.preset.robot
+    _args.drive_frequency("--frequency", args.frequency, timestep=built.model.opt.timestep,
+                          duration=args.duration)
     validate_stepping(args.frequency, args.amplitude, rated_voltage=robot.tube.rated_voltage,
                       amplifier=built.preset.amplifier)
-    if not (math.isfinite(args.duration) and args.duration > 0):
-        raise UserError(f"duration {args.duration!r} s is not accepted; give a value > 0")
-    for name in ("soft_start", "settle"):
-        value = getattr(args, name)
-        if not (math.isfinite(value) and value >= 0):
-            raise UserError(f"--{name.replace('_', '-')} {value!r} s is not accepted; give a "
-                            f"value >= 0")
-    if args.out and not args.out.endswith(".npz"):
-        raise UserError(f"--out {args.out!r}: give a file name ending in .npz")
     axis = Axis(args.axis)
     direction = 1 if args.direction == "+" else -1
     cmd = {axis: AxisCommand.stepping(args.frequency, args.amplitude, direction)}
@@ -82,8 +80,6 @@ def run(args: argparse.Namespace) -> int:
     step = float(measured.step_per_cycle[0])
     step = 0.0 if math.isnan(step) else step  # 0 Hz or 0 V: the axis does not step
     step_m = step * robot.leg_radius if axis is Axis.THETA else step
-    if args.out:
-        traj.save(args.out)
     summary = dict(
         axis=axis.value, direction=args.direction, frequency_hz=f, amplitude_v=args.amplitude,
         preset=args.preset, overrides=list(args.set), duration_s=args.duration,
@@ -95,8 +91,12 @@ def run(args: argparse.Namespace) -> int:
         max_lift_m=float(measured.max_lift[0]),
         trajectory=args.out,
     )
+    text = json_text(summary)  # a non-finite result is a SimulationError, before any file
+    if args.out:
+        with writing(args.out):
+            traj.save(args.out)
     if args.json:
-        print(json.dumps(summary))
+        print(text)
     else:
         unit = "rad" if axis is Axis.THETA else "m"
         print(f"preset {args.preset}: {axis.value}{args.direction} at {f:g} Hz, "

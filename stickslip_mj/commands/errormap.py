@@ -3,11 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
-import math
-import pathlib
 
-from stickslip_mj.errors import UserError
+from stickslip_mj.commands import _args, _sweep
 from stickslip_mj.maps.calibration import InverseMap
 from stickslip_mj.maps.errormap import (
     DEFAULT_AXIS_POINTS,
@@ -16,6 +13,8 @@ from stickslip_mj.maps.errormap import (
     measure_errormap,
     plane_requests,
 )
+from stickslip_mj.maps.tasks import swept_measure
+from stickslip_mj.outputs import json_text, output_set
 from stickslip_mj.physics.drive import Axis
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.params import DEFAULT_PRESET, PRESET_NAMES
@@ -44,38 +43,47 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"c_ij = (1 + margin) * measured ratio (default {DEFAULT_MARGIN})")
     p.add_argument("--out", metavar="DIR", help="output folder (default errormap_<plane>)")
     p.add_argument("--nthread", type=int, default=0, help="worker threads (0: all cores)")
+    _sweep.add_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Measure, save and print."""
-    if args.grid < 2:
-        raise UserError(f"--grid {args.grid} is not accepted; give an integer >= 2")
-    if args.axis_points < 2:
-        raise UserError(f"--axis-points {args.axis_points} is not accepted; give >= 2")
-    if not (math.isfinite(args.margin) and args.margin >= 0):
-        raise UserError(f"--margin {args.margin!r} is not accepted; give a value >= 0")
-    if args.nthread < 0:
-        raise UserError(f"--nthread {args.nthread} is not accepted; give 0 (all cores) or more")
+    """Measure, save and print; every argument and the output folder are checked first."""
+    _args.integer("--grid", args.grid, low=2, high=_args.MAX_ERRORMAP_GRID)
+    _args.integer("--axis-points", args.axis_points, low=2, high=_args.MAX_AXIS_POINTS)
+    _args.number("--margin", args.margin, low=0.0, high=_args.MAX_MARGIN,
+                 why="c_ij = (1 + margin) x the measured ratio")
+    _args.threads("--nthread", args.nthread)
+    out = _args.output_dir("--out", args.out if args.out is not None
+                           else f"errormap_{args.plane}")
+    sched = _sweep.scheduler(args)
     built = build_model(args.preset)
-    inv = InverseMap.load(args.map, built) if args.map else InverseMap.for_model(built)
+    inv = InverseMap.load(args.map, built) if args.map is not None else \
+        InverseMap.for_model(built)
     span = tuple(args.span) if args.span else None
     plane_requests(inv, args.plane, args.grid, span)  # refuse bad spans before any work
-    out = pathlib.Path(args.out or f"errormap_{args.plane}")
-    with Progress(f"errormap {args.plane}", enabled=not args.json) as progress:
+    with _sweep.sweeper(sched) as sweeper, \
+            Progress(f"errormap {args.plane}", enabled=not args.json) as progress:
+        measurer = swept_measure(sweeper, resume=_sweep.resume_dir(args),
+                                 settings=dict(preset=args.preset, plane=args.plane,
+                                               grid=args.grid, span=span,
+                                               axis_points=args.axis_points))
         res = measure_errormap(built, inv, args.plane, args.grid, span=span,
                                axis_points=args.axis_points, margin=args.margin,
-                               nthread=args.nthread, progress=progress)
-    path = res.save(out / "errormap.npz")
-    fig2 = plot_error_contours(res)["ax"].figure
-    fig4 = plot_axis_errors(res, axis=Axis.X)["ax"].figure
-    f2 = save_figure(fig2, out / "fig2_error_contours.png")
-    f4 = save_figure(fig4, out / "fig4_error_x.png")
+                               nthread=args.nthread, progress=progress, measurer=measurer)
     con = res.constraint.as_dict()
+    with output_set(out) as stage:
+        path = res.save(stage / "errormap.npz")
+        fig2 = plot_error_contours(res)["ax"].figure
+        fig4 = plot_axis_errors(res, axis=Axis.X)["ax"].figure
+        f2 = save_figure(fig2, stage / "fig2_error_contours.png")
+        f4 = save_figure(fig4, stage / "fig4_error_x.png")
+        path, f2, f4 = (out / p.name for p in (path, f2, f4))
+        text = json_text(dict(con, plane=args.plane, grid=args.grid, preset=args.preset,
+                              errormap=str(path), figures=[str(f2), str(f4)]))
     if args.json:
-        print(json.dumps(dict(con, plane=args.plane, grid=args.grid, preset=args.preset,
-                              errormap=str(path), figures=[str(f2), str(f4)])))
+        print(text)
         return 0
     print(f"preset {args.preset}: {args.grid} x {args.grid} error map over {args.plane} "
           f"written to {path}")

@@ -101,10 +101,9 @@ def run(args: argparse.Namespace) -> int:
         _args.number("--t-end", args.t_end, low=0.0, low_open=True, unit="s")
     scenario = load_scenario(scenario_path(args.scenario))
     seed = scenario.simulation.seed if args.seed is None else args.seed
-    if args.model == "physics" and args.t_end is not None:
-        period = scenario.physics.control_period
-        _args.number("--t-end", args.t_end, low=period, unit="s",
-                     why=f"at least one control period, physics.control_period = {period:g} s")
+    if args.model == "physics":
+        _args.physics_run("--t-end", args.t_end, scenario, preset=args.preset, runs=1)
+    pause("loaded")
     if args.model == "physics":
         res = _run_physics(scenario, args.controller, seed, preset=args.preset,
                            t_end=args.t_end, json_out=args.json)

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
+from stickslip_mj.commands import _args
 from stickslip_mj.errors import UserError
+from stickslip_mj.outputs import json_text, output_set
 
 DEFAULT_OUT = Path("stickslip-out") / "render"
+MAX_PANELS = 16
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -30,25 +32,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--fps", default="30", help="video frames per second (30)")
     p.add_argument("--video-seconds", default=None,
                    help="video length, s (default: the run's duration clipped to 10..60 s)")
-    p.add_argument("--panels", default="4", help="snapshots on the sheet (4)")
+    p.add_argument("--panels", default="4", help=f"snapshots on the sheet, 1..{MAX_PANELS} (4)")
     p.add_argument("--no-video", action="store_true", help="write the snapshot sheet only")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
-def _number(name: str, text: str, *, lo: float, hi: float, integer: bool = False) -> float:
-    try:
-        v = float(text)
-    except (TypeError, ValueError):
-        v = math.nan
-    if not (math.isfinite(v) and lo <= v <= hi) or (integer and v != int(v)):
-        kind = "an integer" if integer else "a number"
-        raise UserError(f"--{name} must be {kind} from {lo:g} to {hi:g}, got {text!r}")
-    return int(v) if integer else v
-
-
 def run(args: argparse.Namespace) -> int:
-    """Run the subcommand; bad input raises :class:`UserError`."""
+    """Run the subcommand; every argument and the output folder are checked before rendering."""
+    import numpy as np
+
     from stickslip_mj.physics.trajectory import Trajectory
+    from stickslip_mj.viz.plots import save_figure
     from stickslip_mj.viz.render import (
         CAMERAS,
         MAX_SIZE,
@@ -60,39 +55,55 @@ def run(args: argparse.Namespace) -> int:
     )
     from stickslip_mj.viz.video import MAX_FPS, video_times, write_video
 
-    width = _number("width", args.width, lo=1, hi=MAX_SIZE, integer=True)
-    height = _number("height", args.height, lo=1, hi=MAX_SIZE, integer=True)
-    fps = _number("fps", args.fps, lo=1, hi=MAX_FPS)
-    panels = _number("panels", args.panels, lo=1, hi=16, integer=True)
-    vsec = None if args.video_seconds is None else _number(
-        "video-seconds", args.video_seconds, lo=0.1, hi=3600)
+    width = _args.integer("--width", args.width, low=1, high=MAX_SIZE)
+    height = _args.integer("--height", args.height, low=1, high=MAX_SIZE)
+    fps = _args.number("--fps", args.fps, low=1, high=MAX_FPS, unit="fps")
+    panels = _args.integer("--panels", args.panels, low=1, high=MAX_PANELS)
+    vsec = None if args.video_seconds is None else _args.number(
+        "--video-seconds", args.video_seconds, low=0.1, high=3600, unit="s")
     if args.camera not in CAMERAS:
         raise UserError(f"unknown --camera {args.camera!r}; choose one of {', '.join(CAMERAS)}")
+    out = _args.output_dir("--out", args.out)
     traj = Trajectory.load(args.run_file)
-    out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UserError(f"cannot create --out {str(out)!r}: {exc.strerror}") from None
+    t = np.asarray(traj.t, float)
+    if len(t) < 2 or not np.all(np.isfinite(t)) or not np.all(np.diff(t) > 0):
+        raise UserError(f"{args.run_file}: its times must increase from sample to sample "
+                        f"(a run of at least two samples); cannot replay it")
     stem = args.run_file.stem
     built, matches = replay_model(traj)
-    if not matches:
-        print(f"note: {args.run_file} was recorded with model hash "
-              f"{str(traj.meta.get('model_hash'))[:12]}, the model files now hash "
-              f"{built.model_hash[:12]}; rendering with the current model")
-    snaps = snapshots(traj, panels=panels, camera=args.camera, width=width, height=height,
-                      built=built)
-    fig = snapshot_sheet(snaps, title=f"{stem} ({traj.meta.get('preset')}, {args.camera} camera)")
-    from stickslip_mj.viz.plots import save_figure
-
-    sheet = save_figure(fig, out / f"{stem}_snapshots.png", dpi=150)
-    print(f"wrote {sheet} ({len(snaps.times)} panels, scale bar {snaps.bar_length * 1e3:g} mm)")
-    if args.no_video:
-        return 0
+    note = None if matches else (
+        f"{args.run_file} was recorded with model hash {str(traj.meta.get('model_hash'))[:12]}, "
+        f"the model files now hash {built.model_hash[:12]}; rendering with the current model")
+    if note and not args.json:
+        print(f"note: {note}")
     times, speed = video_times(traj, fps, vsec)
-    with Renderer(traj, camera=args.camera, width=width, height=height, built=built) as r:
-        frames = (r.render(int(i), overlay=True) for i in nearest_samples(traj, times))
-        path = write_video(frames, out / f"{stem}.mp4", fps=fps, total=len(times))
-    print(f"wrote {path} ({len(times)} frames at {fps:g} fps, {len(times) / fps:.3g} s; "
-          f"playback {speed:.3g} simulated s per video s)")
+    with output_set(out) as stage:
+        snaps = snapshots(traj, panels=panels, camera=args.camera, width=width, height=height,
+                          built=built)
+        fig = snapshot_sheet(snaps, title=f"{stem} ({traj.meta.get('preset')}, {args.camera} "
+                                          f"camera)")
+        sheet = out / save_figure(fig, stage / f"{stem}_snapshots.png", dpi=150).name
+        video = None
+        if not args.no_video:
+            with Renderer(traj, camera=args.camera, width=width, height=height,
+                          built=built) as r:
+                frames = (r.render(int(i), overlay=True) for i in nearest_samples(traj, times))
+                video = out / write_video(frames, stage / f"{stem}.mp4", fps=fps,
+                                          total=len(times),
+                                          progress=False if args.json else None).name
+        summary = dict(
+            trajectory=str(args.run_file), snapshot_sheet=str(sheet),
+            panels=len(snaps.times), scale_bar_m=float(snaps.bar_length),
+            video=None if video is None else str(video),
+            video_frames=None if video is None else len(times),
+            fps=fps, playback_speed=None if video is None else float(speed),
+            model_hash_matches=bool(matches), note=note)
+        text = json_text(summary)
+    if args.json:
+        print(text)
+        return 0
+    print(f"wrote {sheet} ({len(snaps.times)} panels, scale bar {snaps.bar_length * 1e3:g} mm)")
+    if video is not None:
+        print(f"wrote {video} ({len(times)} frames at {fps:g} fps, {len(times) / fps:.3g} s; "
+              f"playback {speed:.3g} simulated s per video s)")
     return 0

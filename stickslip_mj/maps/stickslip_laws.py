@@ -139,7 +139,7 @@ def flyback_threshold(model: BuiltModel) -> float:
     """
     p = model.preset
     r = p.robot
-    n = r.total_mass * 9.81 / 3
+    n = r.foot_load  # m g / 3, with the gravity the model declares (params.GRAVITY)
     gain = r.tube.actuator_gain * min(p.imperfections.gain_scale)
     mu = r.friction * max(p.imperfections.friction_scale)
     return mu * n / (2 * gain)

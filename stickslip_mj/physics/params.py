@@ -428,9 +428,10 @@ def validate_preset(preset: Preset) -> None:
         ("robot.tube.d31", t.d31, _pos, positive),
         ("robot.tube.quality_factor", t.quality_factor, _pos, positive),
         ("robot.tube.rated_voltage", t.rated_voltage, _pos, positive),
+        ("robot.foot_radius", r.foot_radius, lambda v: _pos(v) and v <= t.outer_diameter,
+         "a finite number > 0 and at most the tube's outer diameter"),
         ("robot.total_mass", r.total_mass, lambda v: _pos(v) and v > 3 * r.tip_mass,
          "a finite number > 0 and above the three tip masses"),
-        ("robot.foot_radius", r.foot_radius, _pos, positive),
         ("robot.friction", r.friction, lambda v: _pos(v) and v <= 2.0, "a number in (0, 2]"),
         ("robot.contact.foot.youngs_modulus", c.foot.youngs_modulus, _pos, positive),
         ("robot.contact.plate.youngs_modulus", c.plate.youngs_modulus, _pos, positive),
@@ -442,8 +443,9 @@ def validate_preset(preset: Preset) -> None:
         ("amplifier.bandwidth_tau", a.bandwidth_tau, _pos, positive),
         ("amplifier.min_flyback", a.min_flyback, lambda v: _finite(v) and v >= 0,
          "a finite number >= 0"),
-        ("numerics.timestep", n.timestep, lambda v: _pos(v) and v <= 1e-4,
-         "a number in (0, 1e-4] s"),
+        # Below 1e-7 s the 20 ms settle alone is 2e5 steps; the convergence study goes to 5e-7.
+        ("numerics.timestep", n.timestep, lambda v: _pos(v) and 1e-7 <= v <= 1e-4,
+         "a number in [1e-7, 1e-4] s"),
         ("numerics.contact_impedance", n.contact_impedance,
          lambda v: _finite(v) and 0 < v < 1, "a number in (0, 1)"),
         ("numerics.impratio", n.impratio, _pos, positive),
@@ -453,7 +455,11 @@ def validate_preset(preset: Preset) -> None:
          ", ".join(INTEGRATORS)),
     ]
     for name, value, ok, accepted in checks:
-        if not ok(value):
+        try:
+            good = ok(value)
+        except (OverflowError, ZeroDivisionError):  # a derived quantity out of any float's range
+            good = False
+        if not good:
             raise UserError(f"preset {preset.name!r}: {name} = {value!r} is not accepted; "
                             f"give {accepted}")
 

@@ -69,9 +69,8 @@ from scipy.optimize import brentq
 
 from stickslip_mj.errors import SimulationError, UserError
 from stickslip_mj.physics.drive import Axis, flyback_time, validate_stepping
-from stickslip_mj.physics.params import Amplifier, Imperfections, Preset, get_preset
+from stickslip_mj.physics.params import GRAVITY, Amplifier, Imperfections, Preset, get_preset
 
-GRAVITY = 9.81  # m/s^2, as the scene and stickslip_mj.maps.stickslip_laws use
 RTOL = 1e-10  # solve_ivp relative tolerance
 SETTLE_RTOL = 1e-4  # two consecutive windows' mean steps agree to this share
 MAX_CYCLES = 4000  # give up (SimulationError) when not settled after this many cycles

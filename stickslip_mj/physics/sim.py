@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -35,6 +36,10 @@ CHUNK_TIME = 2e-3  # s of simulated time per C call (a trade of memory against c
 # regime the model describes (feet on the plate); the run is reported as diverged.
 MAX_LIFT = 1e-3
 MAX_TILT = math.radians(10.0)
+# A run's records (sampled states, voltages, contact sensors, and the Trajectory arrays built from
+# them) may take this share of the machine's physical memory (memory_limit); a longer run is
+# refused before it starts, with the size it would need.
+MEMORY_SHARE = 0.5
 _CTRL = int(mujoco.mjtState.mjSTATE_CTRL)
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
@@ -120,6 +125,61 @@ def place(built: BuiltModel, state: np.ndarray, pose: Sequence[float]) -> np.nda
     return out
 
 
+def memory_limit() -> int:
+    """Bytes a run's records may take: MEMORY_SHARE of the physical memory (``os.sysconf``).
+
+    Where the OS does not tell (no ``SC_PHYS_PAGES``), 8 GiB is assumed.
+    """
+    try:
+        total = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        total = 8 * 2**30
+    return int(total * MEMORY_SHARE)
+
+
+def record_values(model: mujoco.MjModel, *, contacts: bool) -> int:
+    """Numbers kept per recorded sample and simulation, over a run's whole life.
+
+    The Recorder keeps the time, qpos, the voltages (and the contact sensors); they are
+    concatenated once (a second copy) and turned into a Trajectory (time, pose, height, leg
+    deflections, voltages, quaternion and the foot forces).
+    """
+    raw = 1 + model.nq + model.nu + (model.nsensordata if contacts else 0)
+    traj = 1 + 3 + 1 + len(CHANNELS) + model.nu + 4 + (9 if contacts else 0)
+    return 2 * raw + traj
+
+
+def check_record_size(model: mujoco.MjModel, *, nsim: int, nstep: float, record_every: int,
+                      contacts: bool) -> None:
+    """Refuse a run whose records would not fit in memory, before anything is allocated.
+
+    The records take 8 bytes x (``nstep / record_every`` + 1) samples x
+    :func:`record_values` x ``nsim``; the limit is :func:`memory_limit`.
+
+    Args:
+        model: The model (its sizes).
+        nsim: Simulations in the batch.
+        nstep: Timesteps the run will take (a float: ``duration / dt``, possibly inf).
+        record_every: Timesteps per recorded sample.
+        contacts: Whether the contact sensors are recorded.
+
+    Raises:
+        UserError: The records would take more than the limit; the message gives the size
+            needed and the limit.
+    """
+    values = record_values(model, contacts=contacts)
+    samples = nstep / record_every + 1
+    need = 8.0 * samples * values * nsim
+    limit = memory_limit()
+    if not need <= limit:  # NaN (a NaN duration) is refused too
+        size = f"{need / 1e9:.3g} GB" if math.isfinite(need) else "more than can be counted"
+        raise UserError(
+            f"the run is too long to record: {samples:.3g} samples x {values} values x {nsim} "
+            f"simulation(s) need {size}; the limit is {limit / 1e9:.3g} GB "
+            f"({MEMORY_SHARE:.0%} of this machine's memory); shorten the run or record fewer "
+            f"samples")
+
+
 class Runner:
     """A persistent batch of simulations stepped chunk by chunk in C.
 
@@ -157,6 +217,14 @@ class Runner:
     def time(self) -> float:
         """Episode time, s."""
         return self.step_count * self.dt
+
+    def check_record_size(self, nstep: float) -> None:
+        """Refuse a run of ``nstep`` timesteps whose records would not fit in memory.
+
+        See :func:`check_record_size`.
+        """
+        check_record_size(self.model, nsim=self.nsim, nstep=nstep,
+                          record_every=self.record_every, contacts=self.contacts)
 
     def reset(self, poses: np.ndarray | Sequence[float] | None = None) -> None:
         """Every simulation at rest (settled, zero volts) at its start pose [x, y, theta].
@@ -345,7 +413,8 @@ def run_open_loop(models: BuiltModel | Sequence[BuiltModel],
         One Trajectory per simulation.
 
     Raises:
-        UserError: non-positive duration.
+        UserError: non-positive duration, or records too large for memory
+            (:meth:`Runner.check_record_size`).
         SimulationError: see Runner.step.
     """
     if not (math.isfinite(duration) and duration > 0):
@@ -357,6 +426,7 @@ def run_open_loop(models: BuiltModel | Sequence[BuiltModel],
     if len(per_sim) == 1 and len(models) > 1:
         per_sim = per_sim * len(models)
     runner = Runner(models, nthread=nthread, record_every=record_every, contacts=contacts)
+    runner.check_record_size(duration / runner.dt)
     runner.reset(start)
     drives = [Drive(b.preset.robot, b.preset.amplifier) for b in models]
     rec = Recorder(runner, meta=dict(kind="open-loop", soft_start=soft_start))

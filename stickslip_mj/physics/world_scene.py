@@ -32,6 +32,10 @@ from stickslip_mj.physics.params import Preset, get_preset, validate_preset
 WALL_SEGMENTS = 24  # a 60 mm ring in 24 chords deviates by at most 0.5 mm
 OBSTACLE_HEIGHT = 0.010  # m, tall enough to meet the platform (centre 15.5 mm up)
 BUMPER_GROUP = 2  # contype/conaffinity bit of the bumper / obstacle pair
+# Most obstacles the scene takes: measured, 1000 obstacle bodies compile in 0.03 s and step at
+# about 0.12 ms per timestep (0.03 ms with 100); near 2000 MuJoCo's default memory arena
+# overflows in the broad phase (mj_stackAlloc).
+MAX_SCENE_OBSTACLES = 1000
 
 
 def _disc_list(world: SphereWorld) -> tuple[tuple[float, float, float], tuple[list]]:
@@ -147,10 +151,15 @@ def build_navigation_model(preset: Preset | str, world: SphereWorld, *, obstacle
         scene: the scene XML.
 
     Raises:
-        UserError: unknown preset or obstacle kind, or a model that does not compile.
+        UserError: unknown preset or obstacle kind, more than MAX_SCENE_OBSTACLES obstacles,
+            or a model that does not compile.
     """
     if obstacle_kind not in ("disc", "robot"):
         raise UserError(f"unknown obstacle kind {obstacle_kind!r}; accepted: disc, robot")
+    if len(world.obstacles) > MAX_SCENE_OBSTACLES:
+        raise UserError(f"{len(world.obstacles)} obstacles are more than the "
+                        f"{MAX_SCENE_OBSTACLES} the MuJoCo scene takes; use the kinematic model "
+                        f"or fewer obstacles")
     if isinstance(preset, str):
         preset = get_preset(preset)
     validate_preset(preset)
