@@ -134,6 +134,47 @@ def make_sensing(scenario: PhysicsScenario, built: BuiltModel, seed: int) -> Sen
     return Sensing(camera=camera, estimator=estimator, stop_distance=stop)
 
 
+@dataclass(frozen=True)
+class PhysicsParts:
+    """What every physics episode of a scenario runs on.
+
+    Attributes:
+        built: the navigation scene, compiled once.
+        setup: u_max and the loop timing (:func:`setup_for`).
+        inverse: the inverse drive map.
+    """
+
+    built: BuiltModel
+    setup: PhysicsSetup
+    inverse: InverseMap
+
+
+def physics_parts(scenario: PhysicsScenario, *, preset: str | Preset | None = None,
+                  t_end: float | None = None, obstacle_kind: str = "disc",
+                  inverse: InverseMap | None = None, constraint: Constraint | None = None
+                  ) -> PhysicsParts:
+    """Build the scene of a scenario, its setup and its inverse map (see :func:`run_physics`).
+
+    Args:
+        scenario: the scenario.
+        preset: robot preset (default the scenario's [physics] preset).
+        t_end: simulated time, s (default the scenario's).
+        obstacle_kind: how obstacles are built (stickslip_mj.physics.world_scene).
+        inverse: the inverse map (default the preset's shipped one, checked against the model).
+        constraint: constraint (3)-(4) giving u_max (default the shipped error map's).
+
+    Returns:
+        The parts.
+    """
+    # The model is compiled once: the navigation scene also stands for the robot in the maps'
+    # provenance checks (it carries the preset, its numerics and the robot files' model_hash).
+    built = build_navigation_model(preset or scenario.physics.preset, scenario.world,
+                                   obstacle_kind=obstacle_kind)
+    setup = setup_for(scenario, preset=preset, t_end=t_end, constraint=constraint, built=built)
+    imap = inverse if inverse is not None else InverseMap.for_model(built)
+    return PhysicsParts(built, setup, imap)
+
+
 def run_physics(scenario: PhysicsScenario, kinds: Sequence[str] = CONTROLLERS, *,
                 preset: str | Preset | None = None, t_end: float | None = None, seed: int = 0,
                 obstacle_kind: str = "disc", nthread: int = 0,
@@ -148,12 +189,9 @@ def run_physics(scenario: PhysicsScenario, kinds: Sequence[str] = CONTROLLERS, *
     for k in kinds:
         if k not in CONTROLLERS:
             raise UserError(f"unknown controller {k!r}; accepted: {', '.join(CONTROLLERS)}")
-    # The model is compiled once: the navigation scene also stands for the robot in the maps'
-    # provenance checks (it carries the preset, its numerics and the robot files' model_hash).
-    built = build_navigation_model(preset or scenario.physics.preset, scenario.world,
-                                   obstacle_kind=obstacle_kind)
-    setup = setup_for(scenario, preset=preset, t_end=t_end, constraint=constraint, built=built)
-    imap = inverse if inverse is not None else InverseMap.for_model(built)
+    parts = physics_parts(scenario, preset=preset, t_end=t_end, obstacle_kind=obstacle_kind,
+                          inverse=inverse, constraint=constraint)
+    built, setup, imap = parts.built, parts.setup, parts.inverse
     try:
         ctrls = make_controllers(scenario, kinds, setup.u_max, setup.settings.control_period)
     except ScenarioError as exc:

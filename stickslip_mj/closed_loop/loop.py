@@ -8,6 +8,10 @@ them into six channel voltages with the waveform phase carried over from the las
 Runner advances every robot by the period in C. Several robots (e.g. both controllers from the
 same start) run as one batch on all cores.
 
+One period is stepped in one place, :class:`ClosedLoop` (sense, decide, advance);
+:func:`run_closed_loop` drives it with controllers, the Gymnasium environment
+(stickslip_mj.env) with a policy.
+
 Collisions are read from MuJoCo's contacts: the platform's bumper disc carries a contact sensor
 that fires when it touches an obstacle body or the boundary wall (stickslip_mj.physics.world_scene).
 """
@@ -229,6 +233,268 @@ def commands_for(imap: InverseMap, u: np.ndarray) -> dict[Axis, AxisCommand]:
             for a, c in cmds.items()}
 
 
+@dataclass(frozen=True)
+class ControlInstant:
+    """What the loop knows at one control instant, for every robot of the batch.
+
+    Attributes:
+        period: index of the instant (0 at reset); the time is ``period * control_period``.
+        t: the instant, s.
+        qpos: physics state, (n, nq).
+        pose: true poses, (n, 3), m, m, rad (theta in (-pi, pi]).
+        used: the pose a controller is given (true pose, latest frame or estimate; NaN while the
+            robot waits for its camera), (n, 3).
+        measured: camera measurement taken at this instant, NaN where none, (n, 3).
+        active: robots the stop rule has not ended, (n,).
+        collided: the bumper touched an obstacle or the wall during the period that led here
+            (False at reset), (n,).
+    """
+
+    period: int
+    t: float
+    qpos: np.ndarray
+    pose: np.ndarray
+    used: np.ndarray
+    measured: np.ndarray
+    active: np.ndarray
+    collided: np.ndarray
+
+    @property
+    def ready(self) -> np.ndarray:
+        """Robots whose request is carried out: active and with a pose to use, (n,)."""
+        return self.active & ~np.isnan(self.used[:, 0])
+
+
+class ClosedLoop:
+    """The closed loop one control period at a time: the one place a period is stepped.
+
+    :meth:`reset` puts every robot at its start and senses the first instant; :meth:`decide`
+    takes the requests for the current instant (a body velocity u per robot, or the axis
+    commands themselves) and :meth:`advance` holds them for one control period: the inverse map
+    (for u), the waveforms, the estimator's prediction and the physics in C, then the sensing
+    of the next instant. :func:`run_closed_loop` drives it with controllers; the Gymnasium
+    environment (stickslip_mj.env) with a policy.
+
+    A robot that is not :attr:`ControlInstant.ready` (stopped by the stop rule, or waiting for
+    its first camera frame) is held: its request is replaced by u = 0 and direction -2.
+
+    Args:
+        models: navigation-scene models (stickslip_mj.physics.world_scene), one per robot.
+        imaps: inverse drive maps, one per robot.
+        world: the controllers.SphereWorld (for clearance).
+        goal: goal pose [x, y, theta].
+        settings: timing.
+        sensing: pose feedback per robot (default: the true pose); :meth:`reset` may replace it.
+        nthread: worker threads (0: all cores).
+        record: keep the physics record for :meth:`results` (memory grows with the run).
+
+    Raises:
+        ValueError: a control period that is not a whole number of records.
+        UserError: with ``record``, records of ``settings.t_end`` that would not fit in memory.
+    """
+
+    def __init__(self, models: Sequence[BuiltModel], imaps: Sequence[InverseMap], *,
+                 world: SphereWorld, goal: Sequence[float],
+                 settings: LoopSettings = LoopSettings(),
+                 sensing: Sequence[Sensing] | None = None, nthread: int = 0, record: bool = True):
+        self.models = list(models)
+        self.n = len(self.models)
+        self.imaps = list(imaps)
+        self.world = world
+        self.goal = np.asarray(goal, float)
+        self.settings = settings
+        self.sensing = list(sensing or [Sensing() for _ in range(self.n)])
+        self.record = bool(record)
+        self.runner = Runner(self.models, nthread=nthread, record_every=settings.record_every,
+                             contacts=True)
+        if self.record:
+            self.runner.check_record_size(settings.t_end / self.runner.dt)
+        self.dt = self.runner.dt
+        self.steps = int(round(settings.control_period / self.dt))
+        if self.steps % settings.record_every or \
+                abs(self.steps * self.dt - settings.control_period) > 1e-12:
+            raise ValueError("control_period must be a multiple of record_every timesteps")
+        self.periods = int(math.ceil(settings.t_end / settings.control_period - 1e-9))
+        self.drives = [Drive(m.preset.robot, m.preset.amplifier) for m in self.models]
+        self._bump = [int(m.model.sensor("bumper_contact").adr[0]) for m in self.models]
+        self.now: ControlInstant | None = None
+        self.last_controls: np.ndarray | None = None
+
+    @property
+    def done(self) -> bool:
+        """Whether the current instant is the last one (t_end reached)."""
+        return self.now is not None and self.now.period >= self.periods
+
+    def reset(self, start: Sequence[float] | np.ndarray,
+              sensing: Sequence[Sensing] | None = None) -> ControlInstant:
+        """Every robot at rest at its start, the drives at zero; the first instant sensed.
+
+        Args:
+            start: start pose [x, y, theta], (3,) for all or (n, 3).
+            sensing: new pose feedback per robot (default: keep the current one).
+
+        Returns:
+            The instant at t = 0.
+        """
+        if sensing is not None:
+            self.sensing = list(sensing)
+        self.runner.reset(start)
+        for d in self.drives:
+            d.reset()
+        batch = self.runner.batch
+        self._recorder = (Recorder(self.runner, meta=dict(
+            kind="closed-loop", control_period=self.settings.control_period))
+            if self.record else None)
+        self._initial = (batch.bind("qpos").copy(), batch.bind("sensordata").copy())
+        self._log: dict[str, list] = {k: [] for k in ("pose", "used", "measured", "u",
+                                                        "direction")}
+        self._collided = np.zeros(self.n, bool)
+        self._stopped: list[float | None] = [None] * self.n
+        self._next_frame = np.zeros(self.n)
+        self._latest = np.full((self.n, 3), np.nan)  # each robot's latest camera frame
+        self._active = np.ones(self.n, bool)
+        self._request: tuple | None = None
+        self.last_controls = None
+        self.now = None
+        self.now = self._sense(0, np.zeros(self.n, bool))
+        return self.now
+
+    def _sense(self, period: int, collided: np.ndarray) -> ControlInstant:
+        """Read the poses, take the camera frames that are due, apply the stop rule."""
+        t = period * self.settings.control_period
+        qpos = self.runner.batch.bind("qpos").copy()
+        truth = self.runner.poses(qpos)
+        used_all = np.empty((self.n, 3))
+        measured = np.full((self.n, 3), np.nan)
+        for i, s in enumerate(self.sensing):
+            used = truth[i]
+            if s.camera is not None:
+                if t + 1e-12 >= self._next_frame[i]:
+                    z = s.camera.measure(qpos[i])
+                    self._next_frame[i] += s.camera.period
+                    if z is not None:
+                        measured[i] = self._latest[i] = z
+                    if s.estimator is not None:
+                        s.estimator.update(z)
+                used = self._latest[i].copy()  # NaN before the first frame
+            if s.estimator is not None:
+                used = np.asarray(s.estimator.mean, float)  # NaN until ready
+            used_all[i] = used
+            have_pose = not np.isnan(used[0])  # else the robot waits for its camera
+            if self._active[i] and have_pose and \
+                    stop_reached(float(np.hypot(*(used[:2] - self.goal[:2]))), s.stop_distance):
+                self._active[i] = False
+                self._stopped[i] = t
+        for key, value in (("pose", truth), ("used", used_all), ("measured", measured)):
+            self._log[key].append(value)
+        return ControlInstant(period=period, t=t, qpos=qpos, pose=truth, used=used_all,
+                              measured=measured, active=self._active.copy(),
+                              collided=collided)
+
+    def decide(self, u: np.ndarray | None = None, *,
+               commands: Sequence[dict[Axis, AxisCommand]] | None = None,
+               direction: np.ndarray | None = None) -> None:
+        """Take the requests for the current instant (a robot not ready is held).
+
+        Args:
+            u: requested body velocities, (n, 3), m/s, m/s, rad/s; sent through the inverse map
+                (:func:`commands_for`). Needed with an estimator (its prediction input).
+            commands: instead of u, one dict of axis commands per robot, held as given.
+            direction: favoured axis per robot, (n,), for the record (default -1).
+
+        Raises:
+            ValueError: neither or both of u and commands, or commands with an estimator.
+        """
+        if self.now is None:
+            raise ValueError("reset the closed loop before deciding")
+        if (u is None) == (commands is None):
+            raise ValueError("give either u or commands")
+        if commands is not None and any(s.estimator is not None for s in self.sensing):
+            raise ValueError("an estimator needs the requested velocity u, not axis commands")
+        ready = self.now.ready
+        held = np.zeros(3)
+        if u is not None:
+            u = np.where(ready[:, None], np.asarray(u, float).reshape(self.n, 3), held)
+        else:
+            commands = [commands[i] if ready[i] else None for i in range(self.n)]
+        j = np.full(self.n, -1) if direction is None else np.asarray(direction, int).copy()
+        j[~ready] = -2
+        self._log["u"].append(np.full((self.n, 3), np.nan) if u is None else u)
+        self._log["direction"].append(j)
+        self._request = (u, commands)
+
+    def advance(self) -> ControlInstant:
+        """Hold the current requests for one control period; the next instant.
+
+        Raises:
+            ValueError: no request taken for this instant, or the run is at t_end.
+            SimulationError: see Runner.step.
+        """
+        if self._request is None:
+            raise ValueError("decide the current instant's requests before advancing")
+        if self.done:
+            raise ValueError(f"the run is at its end, t_end = {self.settings.t_end:g} s")
+        u, commands = self._request
+        self._request = None
+        ctrl = np.empty((self.n, self.steps, 6))
+        for i in range(self.n):
+            if commands is None or commands[i] is None:
+                cmds = commands_for(self.imaps[i], u[i] if u is not None else np.zeros(3))
+            else:
+                cmds = commands[i]
+            ctrl[i] = self.drives[i].generate(cmds, self.steps, self.dt)
+            est = self.sensing[i].estimator
+            if est is not None:
+                est.predict(u[i], self.settings.control_period)
+        chunk = self.runner.step(ctrl)
+        self.last_controls = ctrl
+        collided = np.array([bool(np.any(chunk.sensordata[i, :, self._bump[i]] > 0))
+                             for i in range(self.n)])
+        self._collided |= collided
+        if self._recorder is not None:
+            self._recorder.add(chunk, ctrl)
+        self.now = self._sense(self.now.period + 1, collided)
+        return self.now
+
+    def step_period(self, u: np.ndarray | None = None, *,
+                    commands: Sequence[dict[Axis, AxisCommand]] | None = None,
+                    direction: np.ndarray | None = None) -> ControlInstant:
+        """:meth:`decide` then :meth:`advance`: one control period; the next instant."""
+        self.decide(u, commands=commands, direction=direction)
+        return self.advance()
+
+    def results(self, labels: Sequence[str] | None = None) -> list[LoopResult]:
+        """One LoopResult per robot, over the instants so far.
+
+        An instant without a decision (the last, if :meth:`decide` was not called) is recorded
+        as u = NaN, direction -2.
+
+        Raises:
+            ValueError: the loop was made with ``record=False``, or not reset.
+        """
+        if self._recorder is None or self.now is None:
+            raise ValueError("results need a reset ClosedLoop made with record=True")
+        labels = list(labels or [f"run{i}" for i in range(self.n)])
+        m = len(self._log["pose"])
+        u = self._log["u"] + [np.full((self.n, 3), np.nan)] * (m - len(self._log["u"]))
+        d = self._log["direction"] + [np.full(self.n, -2)] * (m - len(self._log["direction"]))
+        log = {k: np.stack(self._log[k], axis=1) for k in ("pose", "used", "measured")}
+        log["u"], log["direction"] = np.stack(u, axis=1), np.stack(d, axis=1)
+        trajs = self._recorder.trajectories(*self._initial)
+        t = np.arange(m) * self.settings.control_period
+        out = []
+        for i in range(self.n):
+            pose = log["pose"][i]
+            dist = np.hypot(*(pose[:, :2] - self.goal[:2]).T)
+            clear = np.asarray(self.world.clearance(pose[:, :2]))
+            out.append(LoopResult(
+                label=labels[i], trajectory=trajs[i], t=t, pose=pose, used=log["used"][i],
+                measured=log["measured"][i], u=log["u"][i], direction=log["direction"][i],
+                distance=dist, clearance=clear, collided=bool(self._collided[i]),
+                stopped_at=self._stopped[i], goal=self.goal))
+        return out
+
+
 def run_closed_loop(models: Sequence[BuiltModel], controllers: Sequence[Controller],
                     imaps: Sequence[InverseMap], *, world: SphereWorld, start: Sequence[float],
                     goal: Sequence[float],
@@ -236,7 +502,9 @@ def run_closed_loop(models: Sequence[BuiltModel], controllers: Sequence[Controll
                     sensing: Sequence[Sensing] | None = None, nthread: int = 0,
                     progress: Callable[[float], None] | None = None,
                     controls_out: list | None = None) -> list[LoopResult]:
-    """Run one closed-loop episode per controller, all robots in one batch.
+    """Run one closed-loop episode per controller, all robots in one batch (a ClosedLoop).
+
+    The run ends at t_end, or when the stop rule has ended every robot.
 
     Args:
         models: navigation-scene models (stickslip_mj.physics.world_scene), one per robot.
@@ -256,93 +524,23 @@ def run_closed_loop(models: Sequence[BuiltModel], controllers: Sequence[Controll
     Returns:
         One LoopResult per robot.
     """
-    n = len(controllers)
-    labels = list(labels or [f"run{i}" for i in range(n)])
-    sensing = list(sensing or [Sensing() for _ in range(n)])
-    runner = Runner(list(models), nthread=nthread, record_every=settings.record_every,
-                    contacts=True)
-    runner.check_record_size(settings.t_end / runner.dt)
-    runner.reset(start)
-    dt = runner.dt
-    k = settings.record_every
-    steps = int(round(settings.control_period / dt))
-    if steps % k or abs(steps * dt - settings.control_period) > 1e-12:
-        raise ValueError("control_period must be a multiple of record_every timesteps")
-    periods = int(math.ceil(settings.t_end / settings.control_period - 1e-9))
-    drives = [Drive(m.preset.robot, m.preset.amplifier) for m in models]
-    rec = Recorder(runner, meta=dict(kind="closed-loop", control_period=settings.control_period))
-    initial = runner.batch.bind("qpos").copy()
-    initial_sens = runner.batch.bind("sensordata").copy()
-    bump = [int(m.model.sensor("bumper_contact").adr[0]) for m in models]
-    goal = np.asarray(goal, float)
-    log = {key: np.full((n, periods + 1, 3), np.nan) for key in ("pose", "used", "measured", "u")}
-    direction = np.zeros((n, periods + 1), dtype=int)
-    collided = np.zeros(n, bool)
-    stopped: list[float | None] = [None] * n
-    next_frame = np.zeros(n)
-    latest = np.full((n, 3), np.nan)  # each robot's latest camera frame
-    active = np.ones(n, bool)
-    last = periods
-    for p in range(periods + 1):
-        t = p * settings.control_period
-        qpos = runner.batch.bind("qpos").copy()
-        truth = runner.poses(qpos)
-        ctrl = np.empty((n, steps, 6))
-        for i in range(n):
-            log["pose"][i, p] = truth[i]
-            s = sensing[i]
-            used = truth[i]
-            if s.camera is not None:
-                if t + 1e-12 >= next_frame[i]:
-                    z = s.camera.measure(qpos[i])
-                    next_frame[i] += s.camera.period
-                    if z is not None:
-                        log["measured"][i, p] = latest[i] = z
-                    if s.estimator is not None:
-                        s.estimator.update(z)
-                used = latest[i].copy()  # NaN before the first frame
-            if s.estimator is not None:
-                used = np.asarray(s.estimator.mean, float)  # NaN until ready
-            log["used"][i, p] = used
-            have_pose = not np.isnan(used[0])  # else the robot waits for its camera
-            if active[i] and have_pose and \
-                    stop_reached(float(np.hypot(*(used[:2] - goal[:2]))), s.stop_distance):
-                active[i] = False
-                stopped[i] = t
-            if active[i] and have_pose:
-                prev = np.array([direction[i, p - 1] if p else -1])
-                u, j = controllers[i].commands(used[None], prev)
-                u, j = u[0], int(j[0])
-            else:
-                u, j = np.zeros(3), -2
-            log["u"][i, p] = u
-            direction[i, p] = j
-            if p < periods:
-                ctrl[i] = drives[i].generate(commands_for(imaps[i], u), steps, dt)
-                if s.estimator is not None:
-                    s.estimator.predict(u, settings.control_period)
-        if p == periods or not active.any():
-            last = p
+    loop = ClosedLoop(models, imaps, world=world, goal=goal, settings=settings,
+                      sensing=sensing, nthread=nthread)
+    now = loop.reset(start)
+    n = loop.n
+    previous = np.full(n, -1)  # the direction recorded at the previous instant
+    while True:
+        u, j = np.zeros((n, 3)), np.full(n, -2)
+        for i in np.flatnonzero(now.ready):
+            ui, ji = controllers[i].commands(now.used[i][None], previous[i:i + 1])
+            u[i], j[i] = ui[0], int(ji[0])
+        loop.decide(u, direction=j)
+        previous = j
+        if loop.done or not now.active.any():
             break
-        chunk = runner.step(ctrl)
+        now = loop.advance()
         if controls_out is not None:
-            controls_out.append(ctrl)
-        for i in range(n):
-            if np.any(chunk.sensordata[i, :, bump[i]] > 0):
-                collided[i] = True
-        rec.add(chunk, ctrl)
+            controls_out.append(loop.last_controls)
         if progress is not None:
-            progress((p + 1) / periods)
-    trajs = rec.trajectories(initial, initial_sens)
-    t = np.arange(last + 1) * settings.control_period
-    out = []
-    for i in range(n):
-        pose = log["pose"][i, :last + 1]
-        dist = np.hypot(*(pose[:, :2] - goal[:2]).T)
-        clear = np.asarray(world.clearance(pose[:, :2]))
-        out.append(LoopResult(
-            label=labels[i], trajectory=trajs[i], t=t, pose=pose, used=log["used"][i, :last + 1],
-            measured=log["measured"][i, :last + 1], u=log["u"][i, :last + 1],
-            direction=direction[i, :last + 1], distance=dist, clearance=clear,
-            collided=bool(collided[i]), stopped_at=stopped[i], goal=goal))
-    return out
+            progress(now.period / loop.periods)
+    return loop.results(labels)

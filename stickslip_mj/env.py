@@ -1,0 +1,383 @@
+"""Gymnasium environment: steer the robot on the physics model, one control period per step.
+
+Importing this module registers ``StickSlip/Navigate-v0``, so that
+``gymnasium.make("StickSlip/Navigate-v0", scenario="paper_sim")`` works (or, without the import,
+``gymnasium.make("stickslip_mj.env:StickSlip/Navigate-v0")``). Each :meth:`NavigateEnv.step`
+is one period of the closed loop stepped by :class:`stickslip_mj.closed_loop.loop.ClosedLoop`,
+the same code that :func:`~stickslip_mj.closed_loop.loop.run_closed_loop` drives with the
+controllers: the waveforms and the physics run in C (``mujoco.batch``), never in a Python loop
+of ``mj_step``. Spaces, reward, termination and cost: docs/env.md.
+
+gymnasium is an optional dependency (``pip install 'stickslip_mj[rl]'``); the rest of the
+package imports without it.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+try:
+    import gymnasium
+    from gymnasium import spaces
+except ImportError:
+    raise ImportError("stickslip_mj.env needs gymnasium, which is not installed: "
+                      "pip install 'stickslip_mj[rl]'") from None
+
+from controllers import REACH_DISTANCE, ScenarioError, wrap_angle
+from stickslip_mj.closed_loop.episodes import make_controllers, make_sensing, physics_parts
+from stickslip_mj.closed_loop.loop import ClosedLoop, ControlInstant, Sensing
+from stickslip_mj.closed_loop.scenario import PhysicsScenario, load_scenario
+from stickslip_mj.errors import SimulationError, UserError
+from stickslip_mj.maps.calibration import F_HIGH
+from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, flyback_time
+
+ENV_ID = "StickSlip/Navigate-v0"
+ACTIONS = ("velocity", "drive")
+SENSING = ("true", "camera")
+START_OPTIONS = ("random", "scenario")
+# The reward counts progress towards the goal in millimetres.
+PROGRESS_UNIT = 1e-3  # m
+
+
+class NavigateEnv(gymnasium.Env):
+    """Navigate the stick-slip robot to the scenario's goal on the MuJoCo physics.
+
+    Args:
+        scenario: a scenario file or the name of a shipped one (``paper_sim``), or a loaded
+            :class:`~stickslip_mj.closed_loop.scenario.PhysicsScenario`.
+        action: ``"velocity"``: a body velocity in [-1, 1]^3 scaled by u_max (the favoured
+            law's limits, from the calibration) and sent through the inverse map;
+            ``"drive"``: per axis (x, y, theta) a signed sawtooth frequency in [-1, 1]
+            (x F_HIGH = 1200 Hz, the sign the direction) and an amplitude in [-1, 1]
+            (-1: 0 V, 1: the rated voltage), shape (6,), frequencies first.
+        sensing: ``"true"``: the true pose; ``"camera"``: the scenario's [camera] and
+            [estimator] (the robot is held at reset until the first frame, or the filter, is
+            there).
+        velocity: add the last velocity of the observed pose, (3,), to the observation.
+        render_mode: None or ``"rgb_array"`` (EGL, the top view of the workspace).
+        t_end: episode length, s (default the scenario's [physics] t_end); truncation.
+        preset: robot preset (default the scenario's).
+        collision_penalty: subtracted from the reward of the step whose period touched
+            (default the workspace diameter in mm: the most progress an episode can earn).
+        width, height: rendered image size, px.
+        nthread: threads of the physics batch.
+
+    Raises:
+        UserError: an unknown option, a scenario that cannot be used, ``sensing="camera"``
+            with a scenario that has no camera, or ``action="drive"`` with an estimator
+            (which needs the requested velocity).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100.0}
+
+    def __init__(self, scenario: str | Path | PhysicsScenario = "paper_sim", *,
+                 action: str = "velocity", sensing: str = "true", velocity: bool = False,
+                 render_mode: str | None = None, t_end: float | None = None,
+                 preset: str | None = None, collision_penalty: float | None = None,
+                 width: int = 480, height: int = 480, nthread: int = 1):
+        _choice("action", action, ACTIONS)
+        _choice("sensing", sensing, SENSING)
+        if render_mode is not None:
+            _choice("render_mode", render_mode, tuple(self.metadata["render_modes"]))
+        try:
+            sc = scenario if isinstance(scenario, PhysicsScenario) else load_scenario(scenario)
+        except ScenarioError as exc:
+            raise UserError(str(exc)) from None
+        if sensing == "camera" and sc.camera.kind == "none":
+            raise UserError(f"sensing='camera' needs a scenario with a [camera] table; "
+                            f"{sc.name!r} has none (try paper_experiment, or sensing='true')")
+        if action == "drive" and sensing == "camera" and sc.estimator.kind != "none":
+            raise UserError("action='drive' gives the [estimator] no requested velocity to "
+                            "predict with; use action='velocity', sensing='true', or a "
+                            "scenario whose estimator kind is 'none'")
+        if t_end is not None and not (math.isfinite(t_end)
+                                      and t_end >= sc.physics.control_period):
+            raise UserError(f"t_end = {t_end!r} s is not accepted; give a finite value of at "
+                            f"least one control period, {sc.physics.control_period:g} s")
+        self.scenario = sc
+        self.action = action
+        self.sensing = sensing
+        self.velocity = bool(velocity)
+        self.render_mode = render_mode
+        self.size = (int(width), int(height))
+        self.parts = physics_parts(sc, preset=preset, t_end=t_end)
+        settings = self.parts.setup.settings
+        self.control_period = settings.control_period
+        self.u_max = np.asarray(self.parts.setup.u_max, float)
+        self.loop = ClosedLoop([self.parts.built], [self.parts.inverse], world=sc.world,
+                               goal=sc.goal, settings=settings, nthread=nthread, record=False)
+        self.metadata = {**self.metadata, "render_fps": 1.0 / self.control_period}
+        ws = sc.world.workspace
+        self.center = np.array([*ws.center, 0.0], float)
+        r, pi = float(ws.radius), math.pi
+        high = [r, r, pi, r, r, pi]
+        if self.velocity:  # bounds a workspace-frame velocity held for one period can reach
+            high += [2 * r / self.control_period, 2 * r / self.control_period,
+                     pi / self.control_period]
+        high = np.array(high)
+        self.observation_space = spaces.Box(-high, high, dtype=np.float64)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(3 if action == "velocity" else 6,),
+                                       dtype=np.float64)
+        self.goal = np.asarray(sc.goal, float)
+        self._goal_obs = _wrap_pose(self.goal - self.center)
+        penalty = 2 * r / PROGRESS_UNIT if collision_penalty is None else collision_penalty
+        if not (math.isfinite(penalty) and penalty >= 0):
+            raise UserError(f"collision_penalty = {collision_penalty!r} is not accepted; give a "
+                            f"finite value >= 0")
+        self.collision_penalty = float(penalty)
+        self._renderer = None
+        self._ended = True
+        self._distance = math.nan
+        self._observed = np.zeros(3)
+
+    # -- Gymnasium API --------------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict]:
+        """Start an episode.
+
+        Args:
+            seed: seeds the start draw and the camera noise.
+            options: ``{"start": "random"}`` (default: a uniform free position and heading),
+                ``{"start": "scenario"}`` (the scenario's start) or ``{"start": [x, y, theta]}``.
+
+        Returns:
+            The observation and the info dict.
+
+        Raises:
+            UserError: an unknown option or a start that is not free.
+        """
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = sorted(set(options) - {"start"})
+        if unknown:
+            raise UserError(f"unknown reset option(s) {', '.join(map(repr, unknown))}; "
+                            f"accepted: 'start'")
+        start = self._start(options.get("start", "random"))
+        now = self.loop.reset(start, sensing=[self._new_sensing()])
+        while not now.ready[0]:  # the robot waits for its camera, as in the loop
+            if self.loop.done:
+                raise SimulationError("no camera frame before t_end: the episode cannot start")
+            now = self.loop.step_period(np.zeros((1, 3)))
+        self._observed = self._observed_pose(now)
+        self._distance = self._true_distance(now)
+        self._ended = False
+        return self._observation(now, np.zeros(3)), self._info(now, False, None)
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """Hold ``action`` for one control period.
+
+        Returns:
+            Observation, reward, terminated (within REACH_DISTANCE = 100 um of the goal, or
+            the bumper touched), truncated (t_end reached), info.
+
+        Raises:
+            UserError: an action of the wrong size or not finite, or a step after the end.
+        """
+        if self._ended:
+            raise UserError("the episode has ended (or was never started): call reset()")
+        a = np.asarray(action, dtype=float).reshape(-1)
+        if a.shape != self.action_space.shape or not np.isfinite(a).all():
+            raise UserError(f"action must be {self.action_space.shape[0]} finite numbers in "
+                            f"[-1, 1], got {np.asarray(action).tolist()!r}")
+        a = np.clip(a, -1.0, 1.0)
+        if self.action == "velocity":
+            u = a * self.u_max
+            now = self.loop.step_period(u[None])
+        else:
+            u = None
+            now = self.loop.step_period(commands=[self.drive_commands(a)])
+        observed = self._observed_pose(now)
+        moved = observed - self._observed
+        moved[2] = _wrap(moved[2])
+        self._observed = observed
+        distance = self._true_distance(now)
+        collided = bool(now.collided[0])
+        reward = (self._distance - distance) / PROGRESS_UNIT
+        if collided:
+            reward -= self.collision_penalty
+        self._distance = distance
+        terminated = collided or distance <= REACH_DISTANCE
+        truncated = not terminated and self.loop.done
+        self._ended = terminated or truncated
+        obs = self._observation(now, moved / self.control_period)
+        return obs, float(reward), terminated, truncated, self._info(now, collided, u)
+
+    def render(self) -> np.ndarray | None:
+        """The top view of the workspace now, (height, width, 3) uint8; None without render_mode.
+
+        Raises:
+            EGLUnavailableError: EGL cannot create an OpenGL context here.
+        """
+        if self.render_mode is None or self.loop.now is None:
+            return None
+        if self._renderer is None:
+            from stickslip_mj.closed_loop.camera import workspace_view
+            from stickslip_mj.viz.render import Renderer
+
+            built = self.parts.built  # the renderer changes lights: it gets its own copy
+            own = dataclasses.replace(built, model=copy.deepcopy(built.model))
+            ws = self.scenario.world.workspace
+            w, h = self.size
+            self._renderer = Renderer(None, view=workspace_view(tuple(ws.center), ws.radius,
+                                                                width=w, height=h),
+                                      width=w, height=h, built=own)
+        return self._renderer.render_state(self.loop.now.qpos[0])
+
+    def close(self) -> None:
+        """Free the renderer and the camera (GL resources); closing twice is allowed."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        self._close_camera()
+
+    # -- parts ----------------------------------------------------------------------------------
+
+    def drive_commands(self, action: np.ndarray) -> dict[Axis, AxisCommand]:
+        """Axis commands of a ``"drive"`` action (6,) in [-1, 1] (see the class).
+
+        Per axis the frequency |a_j| x F_HIGH, at most what the flyback allows at the
+        amplitude (``max_flyback_fraction`` of the period), direction the sign of a_j;
+        amplitude (a_{3+j} + 1) / 2 x the rated voltage.
+        """
+        preset = self.parts.built.preset
+        rated, amp = preset.robot.tube.rated_voltage, preset.amplifier
+        out = {}
+        for j, axis in enumerate(AXIS_ORDER):
+            amplitude = 0.5 * (float(action[3 + j]) + 1.0) * rated
+            frequency = abs(float(action[j])) * F_HIGH
+            if amplitude > 0:
+                frequency = min(frequency,
+                                amp.max_flyback_fraction / flyback_time(amplitude, amp))
+            out[axis] = AxisCommand.stepping(frequency, amplitude, 1 if action[j] >= 0 else -1)
+        return out
+
+    def _start(self, option: object) -> np.ndarray:
+        world = self.scenario.world
+        if isinstance(option, str):
+            if option not in START_OPTIONS:
+                raise UserError(f"reset option 'start' {option!r} is not accepted; accepted: "
+                                f"{', '.join(map(repr, START_OPTIONS))} or [x, y, theta]")
+            if option == "scenario":
+                return np.asarray(self.scenario.start, float)
+            # The bumper is the platform's disc; where it is wider than the world's robot
+            # disc, the start keeps the difference from everything.
+            margin = max(0.0, self.parts.built.preset.robot.platform_radius
+                         - world.robot_radius)
+            while True:
+                xy = world.sample_free(self.np_random, 1, margin=margin)[0]
+                if math.hypot(*(xy - self.goal[:2])) > REACH_DISTANCE:
+                    break
+            return np.array([xy[0], xy[1], self.np_random.uniform(-math.pi, math.pi)])
+        try:
+            return world.check_pose(option, "reset option 'start'")
+        except ScenarioError as exc:
+            raise UserError(str(exc)) from None
+
+    def _new_sensing(self) -> Sensing:
+        """The true pose, or a fresh camera and filter seeded from the episode's generator."""
+        self._close_camera()
+        if self.sensing == "true":
+            return Sensing()
+        seed = int(self.np_random.integers(2**31))
+        # The episode ends by the environment's rule, not the scenario's stop rule.
+        return dataclasses.replace(make_sensing(self.scenario, self.parts.built, seed),
+                                   stop_distance=0.0)
+
+    def _close_camera(self) -> None:
+        for s in self.loop.sensing:
+            close = getattr(s.camera, "close", None)  # a rendered camera holds a GL context
+            if close is not None:
+                close()
+        self.loop.sensing = [Sensing()]
+
+    def _observed_pose(self, now: ControlInstant) -> np.ndarray:
+        return np.clip(_wrap_pose(now.used[0] - self.center), self.observation_space.low[:3],
+                       self.observation_space.high[:3])
+
+    def _true_distance(self, now: ControlInstant) -> float:
+        return float(np.hypot(*(now.pose[0, :2] - self.goal[:2])))
+
+    def _observation(self, now: ControlInstant, velocity: np.ndarray) -> np.ndarray:
+        parts = [self._observed, self._goal_obs]
+        if self.velocity:
+            parts.append(np.clip(velocity, self.observation_space.low[6:],
+                                 self.observation_space.high[6:]))
+        return np.concatenate(parts)
+
+    def _info(self, now: ControlInstant, collided: bool, u: np.ndarray | None) -> dict:
+        info = dict(t=now.t, pose=now.pose[0].copy(), distance=self._distance,
+                    collided=collided)
+        if u is not None:
+            info["u"] = u
+        return info
+
+
+class ControllerPolicy:
+    """A controller of the physics episodes (``favoured`` or ``whole-space``) as a policy.
+
+    The law is set up as ``stickslip navigate --model physics`` sets it up (u_max, ``a`` and
+    the hysteresis; stickslip_mj.closed_loop.episodes.make_controllers); the policy returns
+    its request divided by the environment's u_max. It keeps the axis it chose last (the
+    favoured law's hysteresis): call :meth:`reset` with the environment.
+
+    Args:
+        env: a ``NavigateEnv`` with ``action="velocity"`` (or a wrapper of one).
+        kind: the controller.
+
+    Raises:
+        UserError: an unknown kind or a ``"drive"`` environment.
+    """
+
+    def __init__(self, env: gymnasium.Env, kind: str = "favoured"):
+        base = env.unwrapped
+        if not isinstance(base, NavigateEnv) or base.action != "velocity":
+            raise UserError("a controller policy needs a NavigateEnv with action='velocity'")
+        from controllers import CONTROLLERS
+
+        _choice("controller", kind, CONTROLLERS)
+        try:
+            (self.controller,) = make_controllers(base.scenario, (kind,), base.u_max,
+                                                  base.control_period)
+        except ScenarioError as exc:
+            raise UserError(str(exc)) from None
+        self.u_max = base.u_max
+        self.center = base.center
+        self.previous = -1
+
+    def reset(self) -> None:
+        """Forget the last axis (a new episode)."""
+        self.previous = -1
+
+    def __call__(self, observation: np.ndarray) -> np.ndarray:
+        """The action for an observation, (3,) in [-1, 1]."""
+        pose = np.asarray(observation, float)[:3] + self.center
+        u, j = self.controller.commands(pose[None], np.array([self.previous]))
+        self.previous = int(j[0])
+        return u[0] / self.u_max
+
+
+def _choice(what: str, value: object, accepted: tuple[str, ...]) -> None:
+    if not isinstance(value, str) or value not in accepted:
+        raise UserError(f"{what} {value!r} is not accepted; accepted: {', '.join(accepted)}")
+
+
+def _wrap(angle: float) -> float:
+    """An angle in [-pi, pi] as it is (bit for bit), others wrapped."""
+    return float(angle) if -math.pi <= angle <= math.pi else float(wrap_angle(angle))
+
+
+def _wrap_pose(pose: np.ndarray) -> np.ndarray:
+    out = np.array(pose, float)
+    out[2] = _wrap(out[2])
+    return out
+
+
+if ENV_ID not in gymnasium.registry:
+    gymnasium.register(id=ENV_ID, entry_point="stickslip_mj.env:NavigateEnv")
