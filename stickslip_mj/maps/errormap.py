@@ -576,13 +576,18 @@ def shipped_errormaps(built: BuiltModel, planes: tuple[str, ...] | None = None
     return [ErrorMapResult.load(p, built=built) for p in paths if p.is_file()]
 
 
-def shipped_constraint(preset: str) -> Constraint | None:
+def shipped_constraint(preset: str, *, built: BuiltModel | None = None) -> Constraint | None:
     """(3)-(4) of the shipped error map of ``preset`` (the xy plane first), or None if none.
+
+    Args:
+        preset: the preset's name.
+        built: the model in use, if it is built already (e.g. a navigation scene of the preset,
+            which carries the robot's preset and model hash); default ``build_model(preset)``.
 
     Raises:
         UserError: the shipped map is corrupt or was measured on another model than the current.
     """
-    built = build_model(preset)
+    built = build_model(preset) if built is None else built
     for plane in ("xy", *sorted(set(PLANES) - {"xy"})):
         if shipped("errormap", preset, plane).is_file():
             return shipped_errormaps(built, (plane,))[0].constraint
