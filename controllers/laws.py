@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Protocol
 
 import numpy as np
 
+from controllers.directions import HalfDirections, axes, half_directions
 from controllers.errors import ScenarioError
 from controllers.navigation import NavigationFunction
 
@@ -155,6 +156,111 @@ def check_hysteresis(hysteresis: float) -> float:
     return float(hysteresis)
 
 
+@dataclass(frozen=True)
+class DirectionTable:
+    """A half-direction set resolved for one law, in the body frame.
+
+    Attributes:
+        normals: Body-frame directions ``n_k = S^-1 d_k / max_i |(S^-1 d_k)_i|``, ``(K, 3)``
+            (largest component +-1, so an axis is exactly +-e_i); S = diag(1, 1, L_theta) for
+            "rate", the identity for "paper".
+        u_max: Largest multiple of ``n_k`` the law asks, ``(K,)``: ``V_k / |S n_k|`` (given
+            speeds) or ``min_i u_i^max / |n_ki|`` (the box rule).
+        a: Saturation constants ``a |S n_k|``, ``(K,)`` (a in 1/m; a L_theta for the rotation).
+        weight: Score weights: ``u_max`` for "rate" (score ``|g~.d_k| V_k``), ``1/|n_k|`` for
+            "paper" (score ``|g.d_k|``).
+    """
+
+    normals: np.ndarray
+    u_max: np.ndarray
+    a: np.ndarray
+    weight: np.ndarray
+
+    def speeds(self, scale: np.ndarray) -> np.ndarray:
+        """Speed limits ``V_k`` in the scaled space, ``u_max_k |S n_k|`` for ``scale`` = diag S."""
+        return self.u_max * np.linalg.norm(self.normals * scale, axis=1)
+
+
+def direction_table(directions: HalfDirections, u_max: np.ndarray, a: float, scale: np.ndarray,
+                    *, rate: bool) -> DirectionTable:
+    """Resolve a half-direction set for limits ``u_max (3,)``, ``a`` (1/m) and axis ``scale (3,)``.
+
+    For the six axes this gives exactly eq. (5)'s numbers: ``n = +-e_i``, ``u_max_k = u_i^max``,
+    ``a_k = a scale_i`` (``|S e_i| = sqrt(scale_i^2) = scale_i`` in floating point).
+    """
+    m = directions.vectors / scale
+    n = m / np.max(np.abs(m), axis=1, keepdims=True)
+    stretch = np.linalg.norm(n * scale, axis=1)  # |S n_k|
+    if directions.speeds is None:
+        with np.errstate(divide="ignore"):
+            lim = np.min(np.where(n != 0, u_max / np.abs(n), np.inf), axis=1)
+    else:
+        lim = directions.speeds / stretch
+    weight = lim if rate else 1.0 / np.linalg.norm(n, axis=1)
+    return DirectionTable(n, lim, a * stretch, weight)
+
+
+def half_direction_law(
+    g: np.ndarray,
+    normals: np.ndarray,
+    u_max: np.ndarray,
+    a_vec: np.ndarray,
+    weight: np.ndarray,
+    *,
+    lines: np.ndarray,
+    hysteresis: float | np.ndarray = 1.0,
+    previous: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (5) along a set of half-directions: ``u = -u_k^max p_k / (a_k + |p_k|) n_k``.
+
+    ``p_k = g . n_k``; only descent directions (``p_k < 0``) compete, and the one with the
+    largest score ``|p_k| w_k`` wins (with :attr:`Argmax.RATE` scaling, ``w_k = u_k^max`` and the
+    score is the rate ``|g~ . d_k| V_k`` at which d_k alone lowers V at full speed). The one
+    implementation of the favoured law: :func:`favoured_law` is this with the six axes.
+
+    Args:
+        g: Body-frame gradients ``(n, 3)`` (1/m, 1/m, 1/rad).
+        normals: Body-frame directions ``(K, 3)`` (any positive scaling; u is along them).
+        u_max: Largest multiple of each ``n_k`` the law may ask, ``(K,)`` or ``(n, K)``.
+        a_vec: Saturation constant of each direction, ``(K,)`` or ``(n, K)`` (units of p_k).
+        weight: Score weights ``w_k``, ``(K,)`` or ``(n, K)``.
+        lines: ``(K,)`` line label of each direction; the hysteresis boosts the previous
+            direction's whole line (for the axes: both senses of the previous axis).
+        hysteresis: h >= 1, a scalar or one per row ``(n,)``: the previous line's scores are
+            multiplied by h before the argmax.
+        previous: Indices into the set chosen last time ``(n,)`` (-1: no preference), or None.
+
+    Returns:
+        Body velocities ``(n, 3)`` along one direction per row, and the indices k ``(n,)``. Where
+        no direction descends (``g = 0`` for a positively spanning set) u = 0 and k = 0.
+    """
+    n = len(g)
+    # p = g . n_k, summed with -0.0 where n_k has a zero so that an axis direction gives g_i
+    # (or -g_i) bit for bit, signed zeros included: eq. (5) exactly for the axis set.
+    # (np.sum would start from +0.0, so the three terms are added explicitly.)
+    t = np.where(normals == 0, -0.0, g[:, None, :] * normals)
+    p = t[..., 0] + t[..., 1] + t[..., 2]  # (n, K)
+    score = np.abs(p) * np.broadcast_to(weight, p.shape)
+    h = np.broadcast_to(np.asarray(hysteresis, dtype=float), (n,))
+    if previous is not None and np.any(h > 1.0):
+        prev = np.broadcast_to(np.asarray(previous, dtype=int), (n,))
+        ok = prev >= 0
+        same = ok[:, None] & (lines[None, :] == lines[np.where(ok, prev, 0)][:, None])
+        score = np.where(same, score * h[:, None], score)
+    k = np.argmax(np.where(p < 0, score, -np.inf), axis=1)
+    rows = np.arange(n)
+    pk = p[rows, k]
+    s = -np.broadcast_to(u_max, p.shape)[rows, k] * pk / (
+        np.broadcast_to(a_vec, p.shape)[rows, k] + np.abs(pk))
+    nk = normals[k]
+    u = np.where(nk == 0, 0.0, s[:, None] * nk)
+    return u, k
+
+
+_AXIS_NORMALS = axes().vectors
+_AXIS_LINES = axes().lines
+
+
 def favoured_law(
     g: np.ndarray,
     u_max: np.ndarray,
@@ -166,8 +272,9 @@ def favoured_law(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Eq. (5) on body-frame gradients: one axis per row, ``u_j = -u_j^max g_j / (a_j + |g_j|)``.
 
-    The one implementation of the favoured law, shared by :class:`FavouredController` and the
-    multi-robot controller (where each row is one robot in one configuration).
+    :func:`half_direction_law` with the six signed axes, shared by :class:`FavouredController`
+    (default set) and the multi-robot controller (where each row is one robot in one
+    configuration).
 
     Args:
         g: Body-frame gradients ``(n, 3)`` (1/m, 1/m, 1/rad).
@@ -181,21 +288,12 @@ def favoured_law(
     Returns:
         Body velocities ``(n, 3)`` with one non-zero entry per row, and the axes ``(n,)``.
     """
-    n = len(g)
-    u_max = np.broadcast_to(u_max, g.shape)
-    a_vec = np.broadcast_to(a_vec, g.shape)
-    score = np.abs(g) * (u_max if rate else 1.0)
-    h = np.broadcast_to(np.asarray(hysteresis, dtype=float), (n,))
-    if previous is not None and np.any(h > 1.0):
-        prev = np.broadcast_to(np.asarray(previous, dtype=int), (n,))
-        rows = np.flatnonzero(prev >= 0)
-        score[rows, prev[rows]] *= h[rows]
-    j = np.argmax(score, axis=1)
-    rows = np.arange(n)
-    gj = g[rows, j]
-    u = np.zeros_like(g)
-    u[rows, j] = -u_max[rows, j] * gj / (a_vec[rows, j] + np.abs(gj))
-    return u, j
+    lim = np.repeat(np.broadcast_to(u_max, g.shape), 2, axis=1)
+    u, k = half_direction_law(
+        g, _AXIS_NORMALS, lim, np.repeat(np.broadcast_to(a_vec, g.shape), 2, axis=1),
+        lim if rate else np.ones(6), lines=_AXIS_LINES, hysteresis=hysteresis,
+        previous=None if previous is None else axes().indices(previous))
+    return u, _AXIS_LINES[k]
 
 
 def whole_space_law(g: np.ndarray, gain: np.ndarray, u_max: np.ndarray) -> np.ndarray:
@@ -217,25 +315,36 @@ def whole_space_law(g: np.ndarray, gain: np.ndarray, u_max: np.ndarray) -> np.nd
 
 @dataclass(frozen=True)
 class FavouredController:
-    """Proposition 1: move along one body axis at a time, the one chosen by ``argmax``.
+    """Proposition 1: move along one favoured half-direction at a time, chosen by ``argmax``.
 
-    ``u_j = -u_j^max g_j / (a_j + |g_j|)``, other components zero, so ``|u_j| < u_j^max``
-    (Corollary 1). With ``Argmax.PAPER`` every ``a_j = a``; with ``Argmax.RATE`` the rotation
-    axis uses ``a_theta = a * L_theta`` so ``a`` is one number in 1/m whatever the axis.
+    With the default six axes: ``u_j = -u_j^max g_j / (a_j + |g_j|)``, other components zero,
+    so ``|u_j| < u_j^max`` (Corollary 1). With ``Argmax.PAPER`` every ``a_j = a``; with
+    ``Argmax.RATE`` the rotation axis uses ``a_theta = a * L_theta`` so ``a`` is one number in
+    1/m whatever the axis. With any positively spanning set ``directions`` (unit d_k of the
+    scaled space ``v = (u_x, u_y, L_theta u_theta)``, see :class:`HalfDirections`):
+    ``v = -V_k (g~.d_k) / (a + |g~.d_k|) d_k`` over the descent directions ``g~.d_k < 0``,
+    ``g~ = (g_x, g_y, g_theta / L_theta)``, k maximising ``|g~.d_k| V_k`` ("rate") or
+    ``|g.d_k|`` ("paper", unscaled space); ``|v| < V_k`` (docs/navigation.md, "Any set of
+    half-directions").
 
     Attributes:
         nav: The navigation function.
-        u_max: Drive limits ``[u_x, u_y, u_theta]`` (m/s, m/s, rad/s), shape ``(3,)``.
+        u_max: Drive limits ``[u_x, u_y, u_theta]`` (m/s, m/s, rad/s), shape ``(3,)``; with
+            ``directions.speeds`` None each V_k is the largest speed along d_k inside this box.
         a: Saturation constant of eq. (5) in 1/m (> 0); below ``|g| ~ a`` the law is linear.
-        argmax: Axis selection rule.
+        argmax: Selection rule.
         shaping: Potential descended (phi, or -log(1 - phi)).
-        hysteresis: h >= 1. When the previous axis is given to :meth:`commands`, its score is
-            multiplied by h before the argmax, so the law keeps an axis until another one is
+        hysteresis: h >= 1. When the previous direction is given to :meth:`commands`, the
+            scores of its line (the axis, both senses; for a general set d_k and -d_k) are
+            multiplied by h before the argmax, so the law keeps a line until another one is
             h times better. h = 1 is the paper's law. The proof of Proposition 1 carries over
             with the chosen axis only satisfying h |g_j| w_j >= |g_i| w_i: the bound becomes
             V' <= -u_j |g_j| / (a + |g_j|) * |g_j| (1 - h sum_i c_ij), so (4) tightens to
             sum_i c_ij < 1 / h. A drive whose axis changes cost a start-up transient (the
             physics model's: the body accelerates at most mu*g) needs h > 1 not to chatter.
+        directions: The favoured set: ``"axes"`` (eq. (5)), a :class:`HalfDirections`, or a
+            list of 3-vectors. Direction codes (:meth:`commands`) are 0 x, 1 y, 2 theta for
+            "axes" and the index k into the set otherwise.
     """
 
     nav: NavigationFunction
@@ -244,12 +353,18 @@ class FavouredController:
     argmax: Argmax = Argmax.RATE
     shaping: Shaping = Shaping.NONE
     hysteresis: float = 1.0
+    directions: HalfDirections | str | list = "axes"
+    table: DirectionTable = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "u_max", _check_limits(self.u_max, self.a))
         object.__setattr__(self, "argmax", Argmax(self.argmax))
         object.__setattr__(self, "shaping", Shaping(self.shaping))
         check_hysteresis(self.hysteresis)
+        object.__setattr__(self, "directions", half_directions(self.directions))
+        object.__setattr__(self, "table", direction_table(
+            self.directions, self.u_max, self.a, _axis_scale(self.nav, self.argmax),
+            rate=self.argmax is Argmax.RATE))
 
     @property
     def a_vec(self) -> np.ndarray:
@@ -257,26 +372,28 @@ class FavouredController:
         return self.a * _axis_scale(self.nav, self.argmax)
 
     def goal_rates(self) -> np.ndarray:
-        """Linear decay rates ``lambda_i`` (1/s) of each axis near the goal, shape ``(3,)``."""
+        """Linear decay rates ``lambda_i`` (1/s) of each axis near the goal, shape ``(3,)``.
+
+        These are the axis set's (eq. (5)); another set's law is not diagonal near the goal.
+        """
         return self.u_max * self.nav.goal_hessian() / self.a_vec
 
     def commands(self, q: np.ndarray, previous: np.ndarray | None = None
                  ) -> tuple[np.ndarray, np.ndarray]:
-        """Vectorised law for poses ``(n, 3)``: body velocities ``(n, 3)`` and axes ``(n,)``.
+        """Vectorised law for poses ``(n, 3)``: body velocities ``(n, 3)`` and codes ``(n,)``.
 
-        ``previous`` (n,) are the axes chosen last time (-1 or None: no preference); with
-        ``hysteresis`` > 1 they are kept unless another axis scores h times higher.
+        Codes are the axes (0 x, 1 y, 2 theta) for the "axes" set, else the index k into
+        ``directions``. ``previous`` (n,) are the codes returned last time (-1 or None: no
+        preference); with ``hysteresis`` > 1 their line is kept unless another scores h times
+        higher. At a critical point (g = 0) u = 0 and the code is 0.
         """
         q = np.atleast_2d(np.asarray(q, dtype=float))
         g = body_gradient(self.nav, q, self.shaping)
-        return favoured_law(
-            g,
-            self.u_max,
-            self.a_vec,
-            rate=self.argmax is Argmax.RATE,
-            hysteresis=self.hysteresis,
-            previous=previous,
-        )
+        t, d = self.table, self.directions
+        u, k = half_direction_law(
+            g, t.normals, t.u_max, t.a, t.weight, lines=d.lines, hysteresis=self.hysteresis,
+            previous=None if previous is None else d.indices(previous))
+        return u, d.codes(k)
 
     def __call__(self, q: np.ndarray) -> Command:
         """The command for one pose ``(3,)`` (m, m, rad)."""

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from controllers.directions import PHYSICS, HalfDirections, half_directions
 from controllers.errors import ScenarioError
 from controllers.kinematic import step_count
 from controllers.laws import Argmax, FavouredController, Shaping, WholeSpaceController
@@ -39,13 +40,20 @@ class NavigationSettings:
 
 @dataclass(frozen=True)
 class ControllerSettings:
-    """``[controller]``: limits (m/s, m/s, rad/s), a (1/m), argmax, shaping, control period (s)."""
+    """``[controller]``: limits (m/s, m/s, rad/s), a (1/m), argmax, shaping, control period (s).
+
+    ``directions``: the favoured law's half-directions, ``"axes"`` (eq. (5)), ``"physics"``
+    (the set shipped with the physics map, given by the caller) or a tuple of 3-vectors of the
+    scaled body velocity space (:class:`~controllers.HalfDirections`).
+    """
 
     u_max: tuple[float, float, float] = (1e-2, 1e-2, 0.5)
     a: float = 1.0
     argmax: str = "rate"
     shaping: str = "none"
     dt: float = 0.01
+    directions: str | tuple[tuple[float, float, float], ...] = field(
+        default="axes", metadata={"parse": lambda val, where: directions_setting(val, where)})
 
 
 @dataclass(frozen=True)
@@ -97,14 +105,24 @@ class Scenario:
         )
 
     def make_controller(
-        self, kind: str, nav: NavigationFunction | None = None
+        self, kind: str, nav: NavigationFunction | None = None, *,
+        physics_directions: HalfDirections | None = None,
     ) -> FavouredController | WholeSpaceController:
-        """The law ``"favoured"`` or ``"whole-space"`` with the configured limits."""
+        """The law ``"favoured"`` or ``"whole-space"`` with the configured limits.
+
+        ``physics_directions`` is the set ``directions = "physics"`` names (the physics layer's
+        shipped favoured set); without it that keyword is refused.
+        """
         nav = nav or self.navigation_function()
         c = self.controller
         if kind == "favoured":
+            dirs = c.directions
+            if dirs == PHYSICS and physics_directions is not None:
+                dirs = physics_directions
             return FavouredController(
-                nav, np.asarray(c.u_max), c.a, Argmax(c.argmax), Shaping(c.shaping)
+                nav, np.asarray(c.u_max), c.a, Argmax(c.argmax), Shaping(c.shaping),
+                directions=half_directions(
+                    list(dirs) if isinstance(dirs, tuple) else dirs, "controller.directions")
             )
         if kind == "whole-space":
             return WholeSpaceController(nav, np.asarray(c.u_max), c.a, Shaping(c.shaping))
@@ -182,11 +200,26 @@ def vector(tab: dict[str, Any], key: str, where: str, n: int) -> tuple[float, ..
     return tuple(float(v) for v in val)
 
 
+def directions_setting(val: object, where: str) -> str | tuple[tuple[float, ...], ...]:
+    """``[controller] directions``: "axes", "physics", or a positively spanning list of 3-vectors.
+
+    Returns the word, or the unit vectors as a tuple of 3-tuples.
+
+    Raises:
+        ScenarioError: One line naming ``where`` (see :func:`~controllers.half_directions`).
+    """
+    if val == PHYSICS:
+        return PHYSICS  # resolved, or refused, by Scenario.make_controller
+    dirs = half_directions(val, where)
+    return "axes" if dirs.is_axes else tuple(tuple(v) for v in dirs.vectors.tolist())
+
+
 def settings(cls: type, tab: dict[str, Any], where: str) -> Any:
     """A settings dataclass from a table: unknown keys refused, types from the field defaults.
 
     Tuple defaults take that many finite numbers, strings a string, integers an integer >= 1
-    (>= 0 for ``seed``), floats a finite number; ranges are the caller's to check.
+    (>= 0 for ``seed``), floats a finite number; ranges are the caller's to check. A field with
+    a ``"parse"`` entry in its metadata is read by that function ``(value, "where.key")``.
     """
     names = {f.name: f for f in fields(cls)}
     unknown = sorted(set(tab) - set(names))
@@ -195,7 +228,10 @@ def settings(cls: type, tab: dict[str, Any], where: str) -> Any:
     kwargs: dict[str, Any] = {}
     for key, val in tab.items():
         default = names[key].default
-        if isinstance(default, tuple):
+        parse = names[key].metadata.get("parse")
+        if parse is not None:
+            kwargs[key] = parse(val, f"{where}.{key}")
+        elif isinstance(default, tuple):
             kwargs[key] = vector(tab, key, where, len(default))
         elif isinstance(default, str):
             if not isinstance(val, str):

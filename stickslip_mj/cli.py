@@ -21,6 +21,8 @@ import sys
 import threading
 from collections.abc import Iterator, Sequence
 
+import mujoco
+
 from controllers import ScenarioError
 from stickslip_mj.commands import calibrate, demo, drive, errormap, navigate, render, study
 from stickslip_mj.errors import SimulationError, UserError
@@ -70,8 +72,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _quiet(message: str) -> None:
+    """A MuJoCo warning handler that neither prints nor logs (see :func:`main`)."""
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``stickslip`` console script; returns the exit status."""
+    # MuJoCo prints its warnings and appends them to MUJOCO_LOG.TXT in the working folder; the
+    # runner reads them from mjData's warning counters and reports them as one line (exit 3),
+    # so its own printing and log file are switched off here.
+    mujoco.set_mju_user_warning(_quiet)
     with _sigterm_raises():
         try:
             parser = build_parser()

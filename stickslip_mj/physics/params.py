@@ -417,38 +417,64 @@ def validate_preset(preset: Preset) -> None:
     """
     r, t, c, a, n = (preset.robot, preset.robot.tube, preset.robot.contact, preset.amplifier,
                      preset.numerics)
-    positive = "a finite number > 0"
+    # Physical ranges. The model (rigid platform, Euler-Bernoulli tubes, Hertz contact) is one of
+    # a MINIMAN III-class robot: sizes and mass within a factor of 10 of that class (cm-sized
+    # platform, mm-sized tubes and balls, tens of grams), material values within what solids
+    # offer (moduli from 0.1 GPa to diamond's 1.2 TPa, densities from 100 kg/m^3 to osmium's
+    # 22.6e3, |d31| up to PMN-PT single crystals' ~2e-9 m/V, Q_m up to ~1e4 for hard PZT).
     checks = [
-        ("robot.tube.length", t.length, _pos, positive),
-        ("robot.tube.outer_diameter", t.outer_diameter, _pos, positive),
+        ("robot.tube.length", t.length, _within(1e-3, 0.1), "a length in [1 mm, 100 mm]"),
+        ("robot.tube.outer_diameter", t.outer_diameter, _within(1e-4, 0.02),
+         "a diameter in [0.1 mm, 20 mm]"),
         ("robot.tube.wall", t.wall, lambda v: _pos(v) and 2 * v < t.outer_diameter,
          "a finite number > 0 and below half the outer diameter"),
-        ("robot.tube.youngs_modulus", t.youngs_modulus, _pos, positive),
-        ("robot.tube.density", t.density, _pos, positive),
-        ("robot.tube.d31", t.d31, _pos, positive),
-        ("robot.tube.quality_factor", t.quality_factor, _pos, positive),
-        ("robot.tube.rated_voltage", t.rated_voltage, _pos, positive),
+        ("robot.tube.youngs_modulus", t.youngs_modulus, _within(1e8, 1.2e12), _MODULI),
+        ("robot.tube.density", t.density, _within(100.0, 2.3e4), _DENSITIES),
+        ("robot.tube.d31", t.d31, _within(1e-13, 2e-9), "a magnitude in [1e-13, 2e-9] m/V"),
+        ("robot.tube.quality_factor", t.quality_factor, _within(1.0, 1e4), "a number in [1, 1e4]"),
+        ("robot.tube.rated_voltage", t.rated_voltage, _within(1.0, 1000.0),
+         "a voltage in [1, 1000] V"),
         ("robot.foot_radius", r.foot_radius, lambda v: _pos(v) and v <= t.outer_diameter,
          "a finite number > 0 and at most the tube's outer diameter"),
-        ("robot.total_mass", r.total_mass, lambda v: _pos(v) and v > 3 * r.tip_mass,
-         "a finite number > 0 and above the three tip masses"),
+        ("robot.foot_density", r.foot_density, _within(100.0, 2.3e4), _DENSITIES),
+        ("robot.platform_radius", r.platform_radius, _within(1e-3, 0.1),
+         "a radius in [1 mm, 100 mm]"),
+        ("robot.platform_thickness", r.platform_thickness, _within(1e-4, 0.05),
+         "a thickness in [0.1 mm, 50 mm]"),
+        ("robot.leg_radius", r.leg_radius, lambda v: _pos(v) and v <= r.platform_radius,
+         "a finite number > 0 and at most the platform radius"),
+        ("robot.leg_angles", r.leg_angles,
+         lambda v: len(v) == 3 and all(_finite(x) for x in v), "three finite angles, rad"),
+        ("robot.total_mass", r.total_mass, lambda v: _pos(v) and 3 * r.tip_mass < v <= 1.0,
+         "a mass above the three tip masses and at most 1 kg"),
         ("robot.friction", r.friction, lambda v: _pos(v) and v <= 2.0, "a number in (0, 2]"),
-        ("robot.contact.foot.youngs_modulus", c.foot.youngs_modulus, _pos, positive),
-        ("robot.contact.plate.youngs_modulus", c.plate.youngs_modulus, _pos, positive),
+        ("robot.contact.foot.youngs_modulus", c.foot.youngs_modulus, _within(1e8, 1.2e12),
+         _MODULI),
+        ("robot.contact.plate.youngs_modulus", c.plate.youngs_modulus, _within(1e8, 1.2e12),
+         _MODULI),
         ("robot.contact.foot.poisson", c.foot.poisson, _poisson, "a number in [0, 0.5)"),
         ("robot.contact.plate.poisson", c.plate.poisson, _poisson, "a number in [0, 0.5)"),
         ("robot.contact.restitution", c.restitution, lambda v: _finite(v) and 0 < v <= 1,
          "a number in (0, 1]"),
-        ("amplifier.slew_rate", a.slew_rate, _pos, positive),
-        ("amplifier.bandwidth_tau", a.bandwidth_tau, _pos, positive),
-        ("amplifier.min_flyback", a.min_flyback, lambda v: _finite(v) and v >= 0,
-         "a finite number >= 0"),
+        ("amplifier.slew_rate", a.slew_rate, _within(1e2, 1e9), "a rate in [100, 1e9] V/s"),
+        ("amplifier.bandwidth_tau", a.bandwidth_tau, _within(1e-8, 1e-2),
+         "a time constant in [1e-8, 0.01] s"),
+        ("amplifier.min_flyback", a.min_flyback, lambda v: _finite(v) and 0 <= v <= 1e-2,
+         "a time in [0, 0.01] s"),
         # Below 1e-7 s the 20 ms settle alone is 2e5 steps; the convergence study goes to 5e-7.
-        ("numerics.timestep", n.timestep, lambda v: _pos(v) and 1e-7 <= v <= 1e-4,
-         "a number in [1e-7, 1e-4] s"),
+        # Above 1/20 of the tip's period (10 us for the nominal tube) the stiff tubes and the
+        # contact are no longer resolved and the implicit step diverges (1e-4 s did).
+        ("numerics.timestep", n.timestep, lambda v: _pos(v) and 1e-7 <= v <= _max_timestep(r),
+         f"a number in [1e-7, {_max_timestep_or_nan(r):.3g}] s (1/20 of the tube tip's "
+         f"period)"),
         ("numerics.contact_impedance", n.contact_impedance,
          lambda v: _finite(v) and 0 < v < 1, "a number in (0, 1)"),
-        ("numerics.impratio", n.impratio, _pos, positive),
+        ("numerics.impratio", n.impratio, _within(1e-2, 1e4), "a number in [0.01, 1e4]"),
+        ("numerics.tolerance", n.tolerance, lambda v: _finite(v) and 0 <= v <= 1e-2,
+         "a number in [0, 0.01]"),
+        ("numerics.iterations", n.iterations,
+         lambda v: isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 1000,
+         "an integer in [1, 1000]"),
         ("numerics.noslip_iterations", n.noslip_iterations,
          lambda v: isinstance(v, int) and v >= 0, "an integer >= 0"),
         ("numerics.integrator", n.integrator, lambda v: v in INTEGRATORS,
@@ -462,6 +488,27 @@ def validate_preset(preset: Preset) -> None:
         if not good:
             raise UserError(f"preset {preset.name!r}: {name} = {value!r} is not accepted; "
                             f"give {accepted}")
+
+
+_MODULI = "a modulus in [1e8, 1.2e12] Pa"
+_DENSITIES = "a density in [100, 2.3e4] kg/m^3"
+
+
+def _within(lo: float, hi: float):
+    """A check that a value is a finite number in [lo, hi]."""
+    return lambda v: _finite(v) and lo <= v <= hi
+
+
+def _max_timestep(robot: Robot) -> float:
+    """Largest accepted timestep: 1/20 of the tube tip's resonance period, s."""
+    return 1.0 / (20.0 * robot.tip_resonance_hz)
+
+
+def _max_timestep_or_nan(robot: Robot) -> float:
+    try:
+        return _max_timestep(robot)
+    except (ArithmeticError, ValueError):
+        return math.nan
 
 
 def _finite(v) -> bool:
