@@ -74,11 +74,13 @@ def test_as_built_satisfies_3_4_between_the_measured_points(built, inv, sweep):
 def test_mixed_directions_err_markedly_more_below_the_rocking_regime(built, inv):
     # Same speed along +-x, +-y and on the four xy diagonals; relative error in the plane of
     # the request, |(e_x, e_y)| / |u|. The speed is 30 % of the smaller translation limit
-    # (about 7 mm/s, 300 Hz): below the rocking regime, and low enough that no superposed
-    # channel reaches the rail. "Markedly" is taken as: on average over the directions, the
-    # diagonals err at least twice as much as the favoured axes. Measured on the shipped
-    # as-built map: axes 0.7-2.0 %, diagonals 2.9-7.4 % (means 1.2 % and 4.6 %); the worst
-    # favoured direction comes close to the best mixed one, so a min/max test would not hold.
+    # (about 7 mm/s, 300 Hz): below the rocking regime. The superposed channels do clip here
+    # (4.8 % of the diagonals' channel samples: x and y weigh 1.37 together on two channels).
+    # "Markedly" is taken as: on average over the directions, the diagonals err at least twice
+    # as much as the favoured axes. Measured (docs/drive_strategies.md): axes 0.1-3.8 %,
+    # diagonals 4.5-5.8 % (means 1.7 % and 5.1 %, ratio 3.0); with the rail lifted the
+    # diagonals' mean is 3.2 % (ratio 1.9), so this margin rests partly on the clipping. The
+    # worst favoured direction comes close to the best mixed one: a min/max test would not hold.
     # At 80 % of the limit the favoured axes themselves enter the rocking regime and err up to
     # 24 % (+x), more than the diagonals: the Fig. 2 contrast holds only at moderate speed.
     s = 0.3 * min(inv.u_limits[:2])

@@ -13,6 +13,7 @@ from stickslip_mj.maps.errormap import (
     measure_errormap,
     plane_requests,
 )
+from stickslip_mj.maps.strategies import DEFAULT_DRIVE, DRIVES
 from stickslip_mj.maps.tasks import swept_measure
 from stickslip_mj.outputs import json_text, output_set
 from stickslip_mj.physics.drive import Axis
@@ -41,6 +42,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                         f"{DEFAULT_AXIS_POINTS})")
     p.add_argument("--margin", type=float, default=DEFAULT_MARGIN,
                    help=f"c_ij = (1 + margin) * measured ratio (default {DEFAULT_MARGIN})")
+    p.add_argument("--drive", default=DEFAULT_DRIVE, choices=list(DRIVES),
+                   help=f"how mixed requests share the channels: superposed per-axis sawtooths "
+                        f"clipped at the rail, per-axis amplitudes kept within the rail "
+                        f"(budget), or one common sawtooth (vector); docs/drive_strategies.md "
+                        f"(default {DEFAULT_DRIVE})")
     p.add_argument("--out", metavar="DIR", help="output folder (default errormap_<plane>)")
     p.add_argument("--nthread", type=int, default=0, help="worker threads (0: all cores)")
     _sweep.add_arguments(p)
@@ -68,10 +74,11 @@ def run(args: argparse.Namespace) -> int:
         measurer = swept_measure(sweeper, resume=_sweep.resume_dir(args),
                                  settings=dict(preset=args.preset, plane=args.plane,
                                                grid=args.grid, span=span,
-                                               axis_points=args.axis_points))
+                                               axis_points=args.axis_points, drive=args.drive))
         res = measure_errormap(built, inv, args.plane, args.grid, span=span,
                                axis_points=args.axis_points, margin=args.margin,
-                               nthread=args.nthread, progress=progress, measurer=measurer)
+                               nthread=args.nthread, progress=progress, measurer=measurer,
+                               drive=args.drive)
     con = res.constraint.as_dict()
     with output_set(out) as stage:
         path = res.save(stage / "errormap.npz")
@@ -81,12 +88,12 @@ def run(args: argparse.Namespace) -> int:
         f4 = save_figure(fig4, stage / "fig4_error_x.png")
         path, f2, f4 = (out / p.name for p in (path, f2, f4))
         text = json_text(dict(con, plane=args.plane, grid=args.grid, preset=args.preset,
-                              errormap=str(path), figures=[str(f2), str(f4)]))
+                              drive=args.drive, errormap=str(path), figures=[str(f2), str(f4)]))
     if args.json:
         print(text)
         return 0
     print(f"preset {args.preset}: {args.grid} x {args.grid} error map over {args.plane} "
-          f"written to {path}")
+          f"({args.drive} drive) written to {path}")
     print(f"  figures {f2}, {f4}")
     names = ("x", "y", "theta")
     for j, name in enumerate(names):

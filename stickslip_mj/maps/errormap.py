@@ -47,6 +47,7 @@ from stickslip_mj.fields import (
 from stickslip_mj.files import check_provenance, shipped
 from stickslip_mj.maps.calibration import NUMERICS, TIMING, InverseMap
 from stickslip_mj.maps.measure import Measured, Timing, measure
+from stickslip_mj.maps.strategies import DEFAULT_DRIVE, DRIVES, DriveStrategy, planner
 from stickslip_mj.physics.drive import AXIS_ORDER, Axis
 from stickslip_mj.physics.model import BuiltModel, build_model
 
@@ -61,16 +62,18 @@ C_FLOOR = 1e-6
 
 def measure_errors(built: BuiltModel, inverse: InverseMap, u: np.ndarray, *,
                    timing: Timing | None = None, nthread: int = 0,
-                   progress: Callable[[float], None] | None = None) -> np.ndarray:
+                   progress: Callable[[float], None] | None = None,
+                   drive: str | DriveStrategy = DEFAULT_DRIVE) -> np.ndarray:
     """Performed steady body velocity per requested u, (n, 3); see :func:`measure_requests`."""
     return measure_requests(built, inverse, u, timing=timing, nthread=nthread,
-                            progress=progress).velocity
+                            progress=progress, drive=drive).velocity
 
 
 def measure_requests(built: BuiltModel, inverse: InverseMap, u: np.ndarray, *,
                      timing: Timing | None = None, nthread: int = 0,
                      progress: Callable[[float], None] | None = None,
-                     measurer: Callable[..., Measured] = measure) -> Measured:
+                     measurer: Callable[..., Measured] = measure,
+                     drive: str | DriveStrategy = DEFAULT_DRIVE) -> Measured:
     """Performed steady body velocity for each requested u, through the inverse map.
 
     Args:
@@ -82,12 +85,18 @@ def measure_requests(built: BuiltModel, inverse: InverseMap, u: np.ndarray, *,
         progress: called with the share done.
         measurer: what measures the drives, with ``measure``'s arguments (default ``measure``;
             see :func:`stickslip_mj.maps.tasks.swept_measure`).
+        drive: the drive strategy (:mod:`stickslip_mj.maps.strategies`; default superpose,
+            the inverse map's own commands).
 
     Returns:
         Performed body velocities and their half-window spread, (n, 3) each.
+
+    Raises:
+        UserError: an unknown drive, or a request beyond the calibrated range.
     """
     u = np.atleast_2d(np.asarray(u, dtype=float))
-    cmds = [inverse.commands(row) for row in u]
+    plan = planner(inverse, built.preset.robot, drive)
+    cmds = [plan.commands(row) for row in u]
     return measurer(built, cmds, timing=timing or inverse.calibration.timing, nthread=nthread,
                     progress=progress)
 
@@ -240,7 +249,7 @@ class ErrorMapResult:
         axis_performed: its performed velocities, (M, 3).
         axis_spread: their half-window spread, (M, 3).
         constraint: (3)-(4) from the sweep.
-        provenance: preset, seed, model hash, inverse-map date, timing.
+        provenance: preset, seed, model hash, inverse-map date, timing, drive strategy.
     """
 
     plane: str
@@ -258,6 +267,11 @@ class ErrorMapResult:
     def axes(self) -> tuple[Axis, Axis]:
         """The plane's two axes."""
         return PLANES[self.plane]
+
+    @property
+    def drive(self) -> str:
+        """The drive strategy it was measured with (maps without the record: superpose)."""
+        return str(self.provenance.get("drive", DEFAULT_DRIVE))
 
     @property
     def error(self) -> np.ndarray:
@@ -425,6 +439,9 @@ SCHEMA = Schema(
             Text("inverse_map_date", **ISO_DATE, required=False, nullable=True),
             dataclasses.replace(TIMING, required=False),
             dataclasses.replace(NUMERICS, required=False),
+            # The drive strategy (maps.strategies); maps written before it was recorded lack
+            # it and were measured with superpose.
+            Text("drive", choices=DRIVES, required=False),
         )),
     ),
     arrays=(
@@ -497,7 +514,8 @@ def sweep_constraint(built: BuiltModel, inverse: InverseMap, requested: np.ndarr
 def measure_constraint(built: BuiltModel, inverse: InverseMap, *,
                        axis_points: int = DEFAULT_AXIS_POINTS, margin: float = DEFAULT_MARGIN,
                        nthread: int = 0, progress: Callable[[float], None] | None = None,
-                       measurer: Callable[..., Measured] = measure) -> Constraint:
+                       measurer: Callable[..., Measured] = measure,
+                       drive: str | DriveStrategy = DEFAULT_DRIVE) -> Constraint:
     """Measure (3)-(4) alone: the favoured-direction sweep of :func:`measure_errormap`, no plane.
 
     Args:
@@ -508,13 +526,14 @@ def measure_constraint(built: BuiltModel, inverse: InverseMap, *,
         nthread: worker threads (0: all cores).
         progress: called with the share done.
         measurer: see :func:`measure_requests`.
+        drive: see :func:`measure_requests`.
 
     Returns:
         u_max and c.
     """
     ax = axis_requests(inverse, axis_points)
     meas = measure_requests(built, inverse, ax, nthread=nthread, progress=progress,
-                            measurer=measurer)
+                            measurer=measurer, drive=drive)
     return sweep_constraint(built, inverse, ax, meas.velocity, meas.repeat, margin=margin)
 
 
@@ -522,7 +541,8 @@ def measure_errormap(built: BuiltModel, inverse: InverseMap, plane: str, n: int,
                      span: tuple[float, float] | None = None,
                      axis_points: int = DEFAULT_AXIS_POINTS, margin: float = DEFAULT_MARGIN,
                      nthread: int = 0, progress: Callable[[float], None] | None = None,
-                     measurer: Callable[..., Measured] = measure) -> ErrorMapResult:
+                     measurer: Callable[..., Measured] = measure,
+                     drive: str | DriveStrategy = DEFAULT_DRIVE) -> ErrorMapResult:
     """Measure e(u) over an N x N plane of requests and along the favoured directions.
 
     Args:
@@ -536,6 +556,7 @@ def measure_errormap(built: BuiltModel, inverse: InverseMap, plane: str, n: int,
         nthread: worker threads (0: all cores).
         progress: called with the share done.
         measurer: see :func:`measure_requests`.
+        drive: the drive strategy, see :func:`measure_requests`; recorded in the provenance.
 
     Returns:
         The map with u_max and c.
@@ -544,7 +565,7 @@ def measure_errormap(built: BuiltModel, inverse: InverseMap, plane: str, n: int,
     ax = axis_requests(inverse, axis_points)
     flat = req.reshape(-1, 3)
     meas = measure_requests(built, inverse, np.concatenate([flat, ax]), nthread=nthread,
-                            progress=progress, measurer=measurer)
+                            progress=progress, measurer=measurer, drive=drive)
     perf = meas.velocity
     nn = flat.shape[0]
     con = sweep_constraint(built, inverse, ax, perf[nn:], meas.repeat[nn:], margin=margin)
@@ -552,7 +573,8 @@ def measure_errormap(built: BuiltModel, inverse: InverseMap, plane: str, n: int,
     prov = dict(preset=p.name, seed=p.seed, model_hash=built.model_hash,
                 numerics=dataclasses.asdict(p.numerics),
                 inverse_map_date=inverse.provenance.get("date"),
-                timing=dataclasses.asdict(inverse.calibration.timing))
+                timing=dataclasses.asdict(inverse.calibration.timing),
+                drive=planner(inverse, p.robot, drive).strategy.value)
     return ErrorMapResult(plane, ga, gb, req, perf[:nn].reshape(req.shape), ax, perf[nn:],
                           meas.repeat[nn:], con, prov)
 

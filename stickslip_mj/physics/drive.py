@@ -14,7 +14,9 @@ three tubes are identical parts mounted symmetrically, so each has a radial and 
 electrode pair: body x and body y drive every leg through both pairs, with the cosine and sine of
 the leg's angle, and theta drives every leg's tangential pair alone. A mixed request superposes
 the axes' waveforms on every electrode, each at its own frequency, and the sum is clipped to the
-rated voltage: the rule a real multi-channel drive uses.
+rated voltage: the rule a real multi-channel drive uses. Stepping commands marked ``sync`` share
+one sawtooth instead (one frequency, phase and flyback on every channel; the ``vector`` strategy
+of :mod:`stickslip_mj.maps.strategies`).
 
 Sign convention: the foot sticks during the slow ramp, so the body moves opposite to the tube
 tip. The ``+`` direction of an axis is the one that moves the body along +axis: its ramp falls
@@ -64,6 +66,9 @@ class AxisCommand:
         recenter: scanning only: when the level reaches the end of the stroke, fly back to the
             other end at the slew rate (one step) and go on scanning, instead of holding there.
             A closed loop sets it, so that a long slow request never stalls at the rail.
+        sync: stepping only: step in phase with every other synced axis of the same drive (one
+            common frequency, phase, ramp and flyback, see :meth:`Drive.generate`), so that the
+            channels fly back together, once per cycle (the ``vector`` strategy).
     """
 
     mode: Mode = Mode.STEPPING
@@ -72,11 +77,14 @@ class AxisCommand:
     direction: int = 1
     rate: float = 0.0
     recenter: bool = False
+    sync: bool = False
 
     @staticmethod
-    def stepping(frequency: float, amplitude: float, direction: int = 1) -> AxisCommand:
-        """A sawtooth command."""
-        return AxisCommand(Mode.STEPPING, float(frequency), float(amplitude), int(direction))
+    def stepping(frequency: float, amplitude: float, direction: int = 1, *,
+                 sync: bool = False) -> AxisCommand:
+        """A sawtooth command (``sync``: in phase with the drive's other synced axes)."""
+        return AxisCommand(Mode.STEPPING, float(frequency), float(amplitude), int(direction),
+                           sync=bool(sync))
 
     @staticmethod
     def scanning(rate: float, *, recenter: bool = False) -> AxisCommand:
@@ -158,6 +166,7 @@ class Drive:
         bits = amplifier.dac_bits
         self.lsb = 2 * self.rated / (2**bits - 1) if bits > 0 else 0.0
         self._state = {a: _AxisState() for a in AXIS_ORDER}
+        self._group = _AxisState()  # the common sawtooth of the synced axes
 
     @property
     def levels(self) -> np.ndarray:
@@ -167,6 +176,7 @@ class Drive:
     def reset(self) -> None:
         """Back to zero phase and zero level on every axis."""
         self._state = {a: _AxisState() for a in AXIS_ORDER}
+        self._group = _AxisState()
 
     def generate(self, commands: dict[Axis, AxisCommand], nstep: int, dt: float) -> np.ndarray:
         """Channel voltages for the next ``nstep`` steps.
@@ -178,9 +188,28 @@ class Drive:
 
         Returns:
             Voltages, (nstep, 6), V, clipped to the rated range and quantised to the DAC step.
+
+        The stepping commands marked ``sync`` (all at one frequency) make one sawtooth together:
+        the channel vector sum_k -d_k A_k w_k (d direction, A amplitude, w the axis weights)
+        times one common ramp-and-flyback s(t) in [-1, 1], whose flyback is that of the largest
+        channel's swing (:func:`flyback_time` of its peak). Every channel then flies back at the
+        same instant, once per cycle, and each axis's share of the waveform is what its own
+        sawtooth would be with that common phase and flyback.
+
+        Raises:
+            ValueError: synced stepping commands at different frequencies.
         """
         axis_values = np.empty((nstep, 3))
+        synced = {a: c for a in AXIS_ORDER
+                  if (c := commands.get(a, IDLE)).sync and c.mode is Mode.STEPPING
+                  and c.frequency > 0 and c.amplitude > 0}
+        if synced:
+            self._advance_synced(synced, axis_values, nstep, dt)
+        else:
+            self._group.stepping = False
         for k, axis in enumerate(AXIS_ORDER):
+            if axis in synced:
+                continue
             cmd = commands.get(axis, IDLE)
             axis_values[:, k] = self._advance(self._state[axis], cmd, nstep, dt)
         volts = axis_values @ self.weights
@@ -189,6 +218,28 @@ class Drive:
             np.round(volts / self.lsb, out=volts)
             volts *= self.lsb
         return volts
+
+    def _advance_synced(self, synced: dict[Axis, AxisCommand], out: np.ndarray, nstep: int,
+                        dt: float) -> None:
+        """Fill the synced axes' columns of ``out`` from one common sawtooth."""
+        freqs = {c.frequency for c in synced.values()}
+        if len(freqs) > 1:
+            raise ValueError(f"synced stepping axes need one frequency, got {sorted(freqs)} Hz")
+        gain = {a: c.direction * c.amplitude for a, c in synced.items()}  # axis value / (-s)
+        vec = sum(-g * self.weights[AXIS_ORDER.index(a)] for a, g in gain.items())
+        # The weights of x, y and theta are independent, so the peak is > 0 for amplitudes > 0.
+        peak = float(np.max(np.abs(vec)))
+        grp = self._group
+        if not grp.stepping:
+            # Enter from the level of the axis with the largest amplitude (its share of s).
+            lead = max(gain, key=lambda a: abs(gain[a]))
+            grp.level = self._state[lead].level * peak / gain[lead]
+        # The group is a sawtooth of amplitude ``peak`` in the + direction: value -peak * s.
+        values = self._advance(grp, AxisCommand.stepping(next(iter(freqs)), peak, 1), nstep, dt)
+        for a, g in gain.items():
+            out[:, AXIS_ORDER.index(a)] = values * (g / peak)
+            st = self._state[a]
+            st.level, st.stepping, st.target = float(values[-1] * g / peak), False, None
 
     def _advance(self, st: _AxisState, cmd: AxisCommand, nstep: int, dt: float) -> np.ndarray:
         if cmd.mode is Mode.SCANNING or cmd.frequency == 0.0 or cmd.amplitude == 0.0:

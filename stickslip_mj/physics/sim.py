@@ -460,4 +460,4 @@ def _scaled(cmd: AxisCommand, share: float) -> AxisCommand:
     if share >= 1.0:
         return cmd
     return AxisCommand(cmd.mode, cmd.frequency * share, cmd.amplitude * share, cmd.direction,
-                       cmd.rate * share)
+                       cmd.rate * share, sync=cmd.sync)

@@ -1,9 +1,13 @@
-"""Figures of measured error maps: |e| contours over a plane (Fig. 2), errors along x (Fig. 4)."""
+"""Figures of measured error maps: |e| contours over a plane (Fig. 2), errors along x (Fig. 4).
+
+Also the Fig. 2 panels of several drive strategies side by side (:func:`plot_strategies`).
+"""
 
 from __future__ import annotations
 
 import os
 import pathlib
+from collections.abc import Sequence
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -96,3 +100,38 @@ def plot_axis_errors(result: ErrorMapResult, *, axis: Axis = Axis.X, ax: Axes | 
 def save_figure(fig: Figure, path: str | os.PathLike) -> pathlib.Path:
     """Write a figure through a temporary file in the same folder and a rename."""
     return plots.save_figure(fig, path, dpi=120)
+
+
+def plot_strategies(rows: Sequence[Sequence[ErrorMapResult]], *, fig: Figure | None = None,
+                    levels: int = 10) -> dict:
+    """Fig. 2 panels side by side: one row per plane, one column per drive strategy.
+
+    Each row shares its contour levels (0 to the row's largest |e|), so that the strategies of
+    one plane compare by eye; each panel's title names its drive
+    (:attr:`ErrorMapResult.drive`).
+
+    Args:
+        rows: error maps, rows[i][k] the plane i's map under strategy k (same grid per row).
+        fig: figure to draw on (default a new one, 4.2 x 3.6 inches per panel).
+        levels: contour levels per row.
+
+    Returns:
+        {'fig': Figure, 'axes': (nrow, ncol) array of Axes, 'contours': list of lists of
+        QuadContourSet}.
+    """
+    nrow, ncol = len(rows), max(len(r) for r in rows)
+    if fig is None:
+        fig = Figure(figsize=(4.2 * ncol, 3.6 * nrow), layout="constrained")
+    axes = np.atleast_2d(np.asarray(fig.subplots(nrow, ncol, squeeze=False)))
+    contours = []
+    for i, row in enumerate(rows):
+        top = max(float(np.max(r.error_norm(plane_only=True))) for r in row) * 1e3
+        lv = np.linspace(0.0, top, levels + 1)[1:]
+        cs_row = []
+        for k, res in enumerate(row):
+            out = plot_error_contours(res, ax=axes[i, k], levels=lv)
+            axes[i, k].set_title(f"{res.drive}: |e| in the {res.plane} plane (mm/s), "
+                                 f"{res.provenance.get('preset', '')}", fontsize=9)
+            cs_row.append(out["contour"])
+        contours.append(cs_row)
+    return dict(fig=fig, axes=axes, contours=contours)
