@@ -29,18 +29,6 @@ def make(**kw):
     return gymnasium.make(E.ENV_ID, **{"scenario": SHORT, "t_end": 0.05, **kw})
 
 
-@pytest.fixture(scope="module")
-def egl():
-    """Skip the rendering tests where EGL cannot create a context."""
-    from stickslip_mj.viz import render as R
-
-    try:
-        ctx = R._egl_context(8, 8)
-    except R.EGLUnavailableError as exc:
-        pytest.skip(f"EGL cannot create an OpenGL context here: {exc}")
-    ctx.free()
-
-
 @pytest.mark.parametrize("kw", [dict(), dict(action="drive", velocity=True)],
                          ids=["velocity", "drive+velocity-observation"])
 def test_gymnasium_env_checker_passes(kw):

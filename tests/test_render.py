@@ -20,16 +20,6 @@ W, H = 640, 480
 
 
 @pytest.fixture(scope="module")
-def egl():
-    """Skip the module's rendering tests where EGL cannot create a context."""
-    try:
-        ctx = R._egl_context(8, 8)
-    except R.EGLUnavailableError as exc:
-        pytest.skip(f"EGL cannot create an OpenGL context here: {exc}")
-    ctx.free()
-
-
-@pytest.fixture(scope="module")
 def built():
     return build_model("as-built")
 
