@@ -14,6 +14,9 @@ from controllers.directions import PHYSICS, HalfDirections, half_directions
 from controllers.errors import ScenarioError
 from controllers.kinematic import step_count
 from controllers.laws import Argmax, FavouredController, Shaping, WholeSpaceController
+from controllers.multi import MultiNavigationFunction
+from controllers.multi_laws import MultiFavouredController, MultiWholeSpaceController
+from controllers.multi_world import MultiRobotWorld
 from controllers.navigation import NavigationFunction
 from controllers.velocity_error import PaperError, Spread
 from controllers.world import MAX_OBSTACLES, Disc, SphereWorld
@@ -136,8 +139,83 @@ class Scenario:
         )
 
 
-TABLES = ("workspace", "obstacles", "robot", "navigation", "controller", "simulation", "error")
-"""The tables this half reads; another layer may read more (``extensions``)."""
+@dataclass(frozen=True)
+class MultiScenario:
+    """A validated scenario of several robots (``[[robots]]``), one central controller.
+
+    The settings tables are those of :class:`Scenario` and apply to every robot (one ``u_max``,
+    ``a``, shaping and control period for the team, one error model).
+
+    Attributes:
+        world: The world shared by the robots (its radii are the robots').
+        starts: Start poses ``(N, 3)`` (m, m, rad), a free configuration.
+        goals: Goal poses ``(N, 3)`` (m, m, rad), a free configuration.
+        navigation: Navigation settings (k and heading length for every robot).
+        controller: Controller settings.
+        simulation: Simulation settings.
+        error: Error-model settings.
+        name: A label (the file stem).
+    """
+
+    world: MultiRobotWorld
+    starts: np.ndarray
+    goals: np.ndarray
+    navigation: NavigationSettings = field(default_factory=NavigationSettings)
+    controller: ControllerSettings = field(default_factory=ControllerSettings)
+    simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    error: ErrorSettings = field(default_factory=ErrorSettings)
+    name: str = "scenario"
+
+    @property
+    def n_robots(self) -> int:
+        """Number of robots N."""
+        return self.world.n_robots
+
+    def navigation_function(self) -> MultiNavigationFunction:
+        """The multi-robot navigation function for these goals with the configured k."""
+        return MultiNavigationFunction(
+            self.world, self.goals, self.navigation.k, self.navigation.heading_length
+        )
+
+    def make_multi_controller(
+        self, kind: str, nav: MultiNavigationFunction | None = None
+    ) -> MultiFavouredController | MultiWholeSpaceController:
+        """The central law ``"favoured"`` or ``"whole-space"`` with the configured limits.
+
+        Raises:
+            ScenarioError: ``kind`` is not one of :data:`CONTROLLERS`.
+        """
+        nav = nav or self.navigation_function()
+        c = self.controller
+        if kind == "favoured":
+            return MultiFavouredController(nav, np.asarray(c.u_max), c.a, Argmax(c.argmax),
+                                           Shaping(c.shaping))
+        if kind == "whole-space":
+            return MultiWholeSpaceController(nav, np.asarray(c.u_max), c.a, Shaping(c.shaping))
+        raise ScenarioError(f"controller must be one of {', '.join(CONTROLLERS)}, got {kind!r}")
+
+    def error_model(self) -> PaperError:
+        """The Section IV error model with the configured constants (the same for each robot)."""
+        e = self.error
+        return PaperError(
+            np.asarray(self.controller.u_max), e.c_fav, e.c_mix, e.floor, Spread(e.spread)
+        )
+
+
+MAX_ROBOTS = 10
+"""``[[robots]]`` holds at most this many robots: MiCRoN's largest team (5-10 robots on one
+plate). The central function has ``N (N - 1) / 2`` pair factors and its k check searches 2N
+positions, so a far larger team is no scenario this code was measured on."""
+
+TABLES = ("workspace", "obstacles", "robot", "robots", "navigation", "controller", "simulation",
+          "error")
+"""The tables this half reads; another layer may read more (``extensions``).
+
+``[robot]`` makes a :class:`Scenario`, ``[[robots]]`` (one table per robot) a
+:class:`MultiScenario`; a file gives one of the two (:func:`is_multi`)."""
+
+ROBOT_KEYS = ("radius", "start", "goal")
+"""The keys of ``[robot]`` and of each ``[[robots]]`` table this half reads."""
 
 
 def table(data: dict[str, Any], key: str, required: bool) -> dict[str, Any]:
@@ -261,14 +339,110 @@ def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
     Raises:
         ScenarioError: One line naming the first missing, unknown or invalid element.
     """
+    _check_tables(data, extensions)
+    if "robots" in data:
+        raise ScenarioError("this scenario has several robots ([[robots]]); here give one "
+                            "[robot] (stickslip navigate runs several)")
+    table(data, "workspace", True)  # a missing [workspace] is named before [robot]
+    robot = only_keys(table(data, "robot", True), ROBOT_KEYS, "robot")
+    workspace, discs = _workspace_and_obstacles(data)
+    world = SphereWorld(workspace, discs, number(robot, "radius", "robot"))
+    start = world.check_pose(vector(robot, "start", "robot", 3), "robot.start")
+    goal = world.check_pose(vector(robot, "goal", "robot", 3), "robot.goal")
+    scen = Scenario(
+        world=world,
+        start=start,
+        goal=goal,
+        **_settings(data),
+        name=name,
+    )
+    _check_settings(scen, world.free_radius)
+    # Build the objects once so every setting is checked here, at the boundary.
+    nav = scen.navigation_function()
+    for kind in CONTROLLERS:
+        scen.make_controller(kind, nav)
+    scen.error_model()
+    return scen
+
+
+def is_multi(data: dict[str, Any]) -> bool:
+    """True if parsed TOML describes several robots (a ``[[robots]]`` array of tables)."""
+    return isinstance(data, dict) and "robots" in data
+
+
+def multi_scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
+                             extensions: tuple[str, ...] = (),
+                             robot_keys: tuple[str, ...] = ()) -> MultiScenario:
+    """Build and validate a :class:`MultiScenario` from parsed TOML with ``[[robots]]``.
+
+    Each ``[[robots]]`` table gives ``radius`` (m), ``start`` and ``goal`` ``[x, y, theta]``
+    (m, m, rad); the world and the poses are validated by
+    :class:`~controllers.MultiRobotWorld` (overlapping or coincident starts or goals, a pose
+    that is not free, robots that cannot fit).
+
+    Args:
+        data: The parsed TOML.
+        name: A label.
+        extensions: Further tables a caller reads and validates itself (see
+            :func:`scenario_from_dict`).
+        robot_keys: Further keys of each ``[[robots]]`` table a caller reads itself (e.g. the
+            physics' ``preset`` and ``seed``); skipped here, not refused.
+
+    Raises:
+        ScenarioError: One line naming the first missing, unknown or invalid element.
+    """
+    _check_tables(data, extensions)
+    if "robot" in data:
+        raise ScenarioError("give either [robot] (one robot) or [[robots]] (several), not both")
+    table(data, "workspace", True)
+    robots = data["robots"]
+    if not isinstance(robots, list) or not all(isinstance(r, dict) for r in robots):
+        raise ScenarioError("robots must be an array of tables [[robots]]")
+    if not robots:
+        raise ScenarioError("robots: at least one [[robots]] table is needed, got none")
+    if len(robots) > MAX_ROBOTS:
+        raise ScenarioError(f"{len(robots)} robots are more than the {MAX_ROBOTS} a scenario "
+                            f"may have")
+    known = ROBOT_KEYS + tuple(robot_keys)
+    for i, r in enumerate(robots):
+        only_keys(r, known, f"robots[{i}]")
+    radii = tuple(number(r, "radius", f"robots[{i}]") for i, r in enumerate(robots))
+    starts = [vector(r, "start", f"robots[{i}]", 3) for i, r in enumerate(robots)]
+    goals = [vector(r, "goal", f"robots[{i}]", 3) for i, r in enumerate(robots)]
+    workspace, discs = _workspace_and_obstacles(data)
+    world = MultiRobotWorld(workspace, discs, radii)
+    scen = MultiScenario(
+        world=world,
+        starts=world.check_configuration(starts, "start"),
+        goals=world.check_configuration(goals, "goal"),
+        **_settings(data),
+        name=name,
+    )
+    _check_settings(scen, world.free_radius)
+    if scen.controller.directions != "axes":
+        raise ScenarioError("controller.directions must be \"axes\" with several robots (the "
+                            "central law moves each robot along its body axes, eq. (5))")
+    # Build the objects once so every setting is checked here, at the boundary.
+    nav = scen.navigation_function()
+    for kind in CONTROLLERS:
+        scen.make_multi_controller(kind, nav)
+    scen.error_model()
+    return scen
+
+
+def _check_tables(data: object, extensions: tuple[str, ...]) -> None:
+    """A table of tables, each known to this half or named in ``extensions``."""
     if not isinstance(data, dict):
         raise ScenarioError(f"a scenario must be a table of tables, got {type(data).__name__}")
     known = set(TABLES) | set(extensions)
     unknown = sorted(str(k) for k in set(data) - known)
     if unknown:
         raise ScenarioError(f"unknown table [{unknown[0]}] (known: {', '.join(sorted(known))})")
+
+
+def _workspace_and_obstacles(data: dict[str, Any]) -> tuple[Disc, tuple[Disc, ...]]:
+    """``[workspace]`` and ``[[obstacles]]`` as discs (validated as a world by the caller)."""
     ws = only_keys(table(data, "workspace", True), ("center", "radius"), "workspace")
-    robot = only_keys(table(data, "robot", True), ("radius", "start", "goal"), "robot")
     obstacles = data.get("obstacles", [])
     if not isinstance(obstacles, list) or not all(isinstance(o, dict) for o in obstacles):
         raise ScenarioError("obstacles must be an array of tables [[obstacles]]")
@@ -281,23 +455,24 @@ def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
         Disc(vector(o, "center", f"obstacles[{i}]", 2), number(o, "radius", f"obstacles[{i}]"))
         for i, o in enumerate(obstacles)
     )
-    world = SphereWorld(
-        Disc(vector(ws, "center", "workspace", 2), number(ws, "radius", "workspace")),
-        discs,
-        number(robot, "radius", "robot"),
-    )
-    start = world.check_pose(vector(robot, "start", "robot", 3), "robot.start")
-    goal = world.check_pose(vector(robot, "goal", "robot", 3), "robot.goal")
-    scen = Scenario(
-        world=world,
-        start=start,
-        goal=goal,
-        navigation=settings(NavigationSettings, table(data, "navigation", False), "navigation"),
-        controller=settings(ControllerSettings, table(data, "controller", False), "controller"),
-        simulation=settings(SimulationSettings, table(data, "simulation", False), "simulation"),
-        error=settings(ErrorSettings, table(data, "error", False), "error"),
-        name=name,
-    )
+    return Disc(vector(ws, "center", "workspace", 2), number(ws, "radius", "workspace")), discs
+
+
+def _settings(data: dict[str, Any]) -> dict[str, Any]:
+    """The four settings tables, as keyword arguments of a scenario."""
+    return {
+        "navigation": settings(NavigationSettings, table(data, "navigation", False),
+                               "navigation"),
+        "controller": settings(ControllerSettings, table(data, "controller", False),
+                               "controller"),
+        "simulation": settings(SimulationSettings, table(data, "simulation", False),
+                               "simulation"),
+        "error": settings(ErrorSettings, table(data, "error", False), "error"),
+    }
+
+
+def _check_settings(scen: Scenario | MultiScenario, free_radius: float) -> None:
+    """The ranges of the settings tables shared by one and several robots."""
     if scen.controller.argmax not in {m.value for m in Argmax}:
         raise ScenarioError(
             f"controller.argmax must be 'rate' or 'paper', got {scen.controller.argmax!r}"
@@ -313,21 +488,15 @@ def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
     if not scen.simulation.t_end > 0:
         raise ScenarioError(f"simulation.t_end must be > 0 s, got {scen.simulation.t_end}")
     hl = scen.navigation.heading_length
-    if hl is not None and not hl <= MAX_HEADING_LENGTH * world.free_radius:
+    if hl is not None and not hl <= MAX_HEADING_LENGTH * free_radius:
         raise ScenarioError(
             f"navigation.heading_length = {hl:g} m is longer than {MAX_HEADING_LENGTH:g} x the "
-            f"free workspace radius ({world.free_radius:g} m); give a length near the robot's")
+            f"free workspace radius ({free_radius:g} m); give a length near the robot's")
     periods = step_count(scen.controller.dt, scen.simulation.t_end, dt_name="controller.dt",
                          t_end_name="simulation.t_end")
     if periods < 1:
         raise ScenarioError(f"simulation.t_end = {scen.simulation.t_end:g} s is shorter than one "
                             f"control period, controller.dt = {scen.controller.dt:g} s")
-    # Build the objects once so every setting is checked here, at the boundary.
-    nav = scen.navigation_function()
-    for kind in CONTROLLERS:
-        scen.make_controller(kind, nav)
-    scen.error_model()
-    return scen
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
@@ -357,3 +526,17 @@ def load_scenario(path: str | Path, *, extensions: tuple[str, ...] = ()) -> Scen
         ScenarioError: Missing or unreadable file, bad TOML, or an invalid world or setting.
     """
     return scenario_from_dict(read_toml(path), name=Path(path).stem, extensions=extensions)
+
+
+def load_multi_scenario(path: str | Path, *, extensions: tuple[str, ...] = ()) -> MultiScenario:
+    """Read and validate a scenario TOML file of several robots (:func:`multi_scenario_from_dict`).
+
+    Raises:
+        ScenarioError: Missing or unreadable file, bad TOML, no ``[[robots]]``, or an invalid
+            world, pose or setting.
+    """
+    data = read_toml(path)
+    if not is_multi(data):
+        raise ScenarioError(f"scenario {str(path)!r} has no [[robots]] tables; it is a "
+                            f"one-robot scenario")
+    return multi_scenario_from_dict(data, name=Path(path).stem, extensions=extensions)

@@ -15,7 +15,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from controllers import Scenario, ScenarioError
+from controllers import MultiScenario, Scenario, ScenarioError, is_multi
+from controllers import multi_scenario_from_dict as controllers_multi_scenario
 from controllers import scenario_from_dict as controllers_scenario
 from controllers.scenario import read_toml, settings, table
 from stickslip_mj.physics.params import PRESET_NAMES, get_preset
@@ -117,6 +118,82 @@ class PhysicsScenario(Scenario):
     estimator: EstimatorSettings = field(default_factory=EstimatorSettings)
 
 
+@dataclass(frozen=True)
+class RobotPhysics:
+    """A ``[[robots]]`` table's physics keys: that robot's own MuJoCo model.
+
+    Attributes:
+        preset: The robot's preset (one of ``PRESET_NAMES``); the scenario's
+            ``physics.preset`` when the table gives none.
+        seed: The robot's build seed (an integer >= 0), or None when the table gives none.
+    """
+
+    preset: str
+    seed: int | None = None
+
+
+ROBOT_KEYS = ("preset", "seed")
+"""The keys of each ``[[robots]]`` table this module reads, beside the controllers' ones."""
+
+MULTI_PHYSICS_REFUSAL = ("several robots run on the kinematic model only; the physics scene for "
+                         "several robots is not built yet")
+"""The one line with which the physics model refuses a :class:`PhysicsMultiScenario`."""
+
+
+@dataclass(frozen=True)
+class PhysicsMultiScenario(MultiScenario):
+    """A validated scenario of several robots with the settings of the MuJoCo closed loop.
+
+    ``[physics]``, ``[camera]`` and ``[estimator]`` apply to every robot; each robot's own
+    preset and build seed are in :attr:`robots`. The kinematic model runs it; the physics scene
+    for several robots is not built yet (:data:`MULTI_PHYSICS_REFUSAL`).
+
+    Attributes:
+        physics: MuJoCo closed-loop settings (shared).
+        camera: Camera settings (shared).
+        estimator: Estimator settings (shared).
+        robots: Each robot's preset and build seed, in ``[[robots]]`` order.
+    """
+
+    physics: PhysicsSettings = field(default_factory=PhysicsSettings)
+    camera: CameraSettings = field(default_factory=CameraSettings)
+    estimator: EstimatorSettings = field(default_factory=EstimatorSettings)
+    robots: tuple[RobotPhysics, ...] = ()
+
+
+def multi_scenario_from_dict(data: dict[str, Any], *,
+                             name: str = "scenario") -> PhysicsMultiScenario:
+    """Build and validate a :class:`PhysicsMultiScenario` from parsed TOML with ``[[robots]]``.
+
+    Raises:
+        ScenarioError: One line naming the first missing, unknown or invalid element.
+    """
+    base = controllers_multi_scenario(data, name=name, extensions=TABLES, robot_keys=ROBOT_KEYS)
+    phys = _physics_settings(table(data, "physics", False))
+    robots = []
+    for i, tab in enumerate(data["robots"]):
+        preset = tab.get("preset", phys.preset)
+        if not isinstance(preset, str) or preset not in PRESET_NAMES:
+            raise ScenarioError(f"robots[{i}].preset must be one of {', '.join(PRESET_NAMES)}, "
+                                f"got {preset!r}")
+        seed = tab.get("seed")
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)
+                                 or not 0 <= seed < 2**63):
+            raise ScenarioError(f"robots[{i}].seed must be an integer >= 0, got {seed!r}")
+        robots.append(RobotPhysics(preset, seed))
+    scen = PhysicsMultiScenario(
+        **{f.name: getattr(base, f.name) for f in fields(MultiScenario)},
+        physics=phys,
+        camera=settings(CameraSettings, table(data, "camera", False), "camera"),
+        estimator=settings(EstimatorSettings, table(data, "estimator", False), "estimator"),
+        robots=tuple(robots),
+    )
+    _check_ranges(scen)
+    for r in scen.robots:  # each robot's timestep must divide the shared control period too
+        _check_timing(dataclasses.replace(scen.physics, preset=r.preset))
+    return scen
+
+
 def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario") -> PhysicsScenario:
     """Build and validate a :class:`PhysicsScenario` from parsed TOML.
 
@@ -173,7 +250,7 @@ def _check_timing(p: PhysicsSettings) -> None:
                             f"physics.control_period = {p.control_period:g} s")
 
 
-def _check_ranges(scen: PhysicsScenario) -> None:
+def _check_ranges(scen: PhysicsScenario | PhysicsMultiScenario) -> None:
     """Ranges of [physics], [camera] and [estimator] (types are checked by ``settings``)."""
     p, c, e = scen.physics, scen.camera, scen.estimator
     positive = [
@@ -232,9 +309,31 @@ def load_scenario(path_or_name: str | Path) -> PhysicsScenario:
         ScenarioError: Missing or unreadable file, unknown name, bad TOML, or an invalid world
             or setting.
     """
+    path = _scenario_file(path_or_name)
+    return scenario_from_dict(read_toml(path), name=path.stem)
+
+
+def _scenario_file(path_or_name: str | Path) -> Path:
+    """The file a path names, or the shipped scenario a bare name names."""
     from stickslip_mj import resources
 
     path = Path(path_or_name)
     if not path.exists() and path.parent == Path("."):  # a bare name: a shipped scenario
         path = resources.scenario_path(path_or_name)
-    return scenario_from_dict(read_toml(path), name=path.stem)
+    return path
+
+
+def load_any_scenario(path_or_name: str | Path) -> PhysicsScenario | PhysicsMultiScenario:
+    """Read a scenario of one robot (``[robot]``) or several (``[[robots]]``), by path or name.
+
+    Returns:
+        A :class:`PhysicsScenario`, or a :class:`PhysicsMultiScenario` for ``[[robots]]``.
+
+    Raises:
+        ScenarioError: As :func:`load_scenario`, or an invalid ``[[robots]]`` table.
+    """
+    path = _scenario_file(path_or_name)
+    data = read_toml(path)
+    if is_multi(data):
+        return multi_scenario_from_dict(data, name=path.stem)
+    return scenario_from_dict(data, name=path.stem)

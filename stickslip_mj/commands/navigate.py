@@ -9,9 +9,18 @@ from typing import Any
 
 import numpy as np
 
-from controllers import CONTROLLERS, KinematicResult, Scenario, simulate
-from stickslip_mj.closed_loop.scenario import load_scenario
+from controllers import (
+    CONTROLLERS,
+    KinematicResult,
+    MultiKinematicResult,
+    MultiScenario,
+    Scenario,
+    simulate,
+    simulate_multi,
+)
+from stickslip_mj.closed_loop.scenario import MULTI_PHYSICS_REFUSAL, load_any_scenario
 from stickslip_mj.commands import _args
+from stickslip_mj.errors import UserError
 from stickslip_mj.outputs import check_finite, json_text, output_set, pause
 from stickslip_mj.physics.params import PRESET_NAMES
 from stickslip_mj.resources import scenario_path
@@ -28,6 +37,21 @@ def _run_kinematic(scenario: Scenario, controller: str, seed: int) -> KinematicR
         scenario.make_controller(controller, nav),
         scenario.error_model(),
         q0=scenario.start,
+        dt=scenario.controller.dt,
+        t_end=scenario.simulation.t_end,
+        seed=seed,
+    )
+
+
+def _run_kinematic_multi(scenario: MultiScenario, controller: str,
+                         seed: int) -> MultiKinematicResult:
+    """The kinematic simulation of several robots under one central law, each with the error."""
+    nav = scenario.navigation_function()
+    return simulate_multi(
+        nav,
+        scenario.make_multi_controller(controller, nav),
+        scenario.error_model(),
+        q0=scenario.starts,
         dt=scenario.controller.dt,
         t_end=scenario.simulation.t_end,
         seed=seed,
@@ -60,7 +84,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "navigate",
         help="steer the robot to a goal with a navigation function",
         description="Simulate a scenario (TOML, see docs/navigation.md) under the favoured-"
-        "direction or whole-space law; write the trajectory (.npz) and figures 5-7.",
+        "direction or whole-space law; write the trajectory (.npz) and figures 5-7. A scenario "
+        "of several robots ([[robots]]) runs on the kinematic model.",
     )
     p.add_argument("--model", choices=sorted(MODELS), default="kinematic")
     p.add_argument("--controller", choices=CONTROLLERS, default="favoured")
@@ -82,11 +107,16 @@ def _write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
 
 
 def _write_figures(scenario: Scenario, label: str, res: KinematicResult, out: Path) -> list[Path]:
-    from stickslip_mj.viz.plots import save_figure
     from stickslip_mj.viz.plots_navigation import navigation_figures
 
+    return _save_figures(navigation_figures(scenario.world, {label: res}), label, out)
+
+
+def _save_figures(figs: dict[str, Any], label: str, out: Path) -> list[Path]:
+    from stickslip_mj.viz.plots import save_figure
+
     paths = []
-    for name, fig in navigation_figures(scenario.world, {label: res}).items():
+    for name, fig in figs.items():
         paths.append(save_figure(fig, out / f"{name}_{label}.png", dpi=120))
         pause("figure")
     return paths
@@ -99,8 +129,12 @@ def run(args: argparse.Namespace) -> int:
         _args.seed("--seed", args.seed)
     if args.t_end is not None:
         _args.number("--t-end", args.t_end, low=0.0, low_open=True, unit="s")
-    scenario = load_scenario(scenario_path(args.scenario))
+    scenario = load_any_scenario(scenario_path(args.scenario))
     seed = scenario.simulation.seed if args.seed is None else args.seed
+    if isinstance(scenario, MultiScenario):
+        if args.model != "kinematic":
+            raise UserError(f"--model {args.model}: {MULTI_PHYSICS_REFUSAL}")
+        return _run_multi(args, scenario, out, seed)
     if args.model == "physics":
         _args.physics_run("--t-end", args.t_end, scenario, preset=args.preset, runs=1)
     pause("loaded")
@@ -156,4 +190,50 @@ def run(args: argparse.Namespace) -> int:
             f"{'COLLIDED' if res.collided else 'no collision'}"
         )
         print(f"wrote {out / npz.name} and {len(figs)} figures in {out}")
+    return 0
+
+
+def _run_multi(args: argparse.Namespace, scenario: MultiScenario, out: Path, seed: int) -> int:
+    """``navigate`` for a scenario of several robots (kinematic model): npz, figures, summary."""
+    from stickslip_mj.viz.plots_navigation import multi_navigation_figures
+
+    res = _run_kinematic_multi(scenario, args.controller, seed)
+    summary_numbers = res.summary()
+    check_finite(summary_numbers)
+    stem = f"{scenario.name}_{args.model}_{args.controller}"
+    label = f"{args.model}_{args.controller}"
+    with output_set(out) as stage:
+        pause("simulated")
+        npz = stage / f"{stem}.npz"
+        _write_npz(npz, {
+            "t": res.t, "q": res.pose, "u": res.u, "error": res.error,
+            "direction": res.direction, "distance": res.distance, "clearance": res.clearance,
+            "pairwise_clearance": res.pairwise_clearance, "pairs": res.pairs,
+            "goal": scenario.goals, "radius": scenario.world.radius_array,
+        })
+        pause("trajectory")
+        figs = _save_figures(multi_navigation_figures(scenario.world, res, label), label, stage)
+        summary: dict[str, Any] = {
+            "scenario": str(args.scenario),
+            "model": args.model,
+            "controller": args.controller,
+            **summary_numbers,
+            "seed": seed,
+            "trajectory": str(out / npz.name),
+            "figures": [str(out / f.name) for f in figs],
+        }
+        text = json_text(summary)
+        pause("commit")
+    if args.json:
+        print(text)
+        return 0
+    arrived = sum(t is not None for t in res.time_to_100um_s)
+    gap = res.min_pairwise_clearance_m
+    print(
+        f"{args.controller} ({args.model}) on {scenario.name}: {arrived} of {res.n_robots} "
+        f"robots within 100 um, largest final distance {res.final_distance_m.max():.3g} m, "
+        f"closest pair {'n/a' if gap is None else f'{gap * 1e3:.3g} mm'}, "
+        f"{'COLLIDED' if res.any_collided else 'no collision'}"
+    )
+    print(f"wrote {out / npz.name} and {len(figs)} figures in {out}")
     return 0

@@ -10,7 +10,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from controllers import NavigationResult, SphereWorld
+from controllers import MultiKinematicResult, MultiRobotWorld, NavigationResult, SphereWorld
 
 MM = 1e3  # plots use millimetres
 
@@ -124,4 +124,88 @@ def navigation_figures(
         plot_trajectory(world, res, ax=axes["fig5_trajectories"][i], title=title)
         plot_distance(res, ax=axes["fig6_distance"][i], title=title)
         plot_actuations(res, ax=axes["fig7_actuations"][i], title=title)
+    return figs
+
+
+def robot_colour(i: int) -> str:
+    """Robot ``i``'s colour in every figure of several robots (matplotlib's cycle, C0-C9)."""
+    return f"C{i % 10}"
+
+
+def plot_multi_trajectories(
+    world: MultiRobotWorld, result: MultiKinematicResult, *, ax: Axes | None = None,
+    title: str = "",
+) -> dict[str, Any]:
+    """Fig. 5 for several robots: each robot's path in its colour, its start, end and goal.
+
+    The workspace and obstacles are drawn physical (solid); each robot's disc is drawn at its
+    start (filled, faint) and at its end (outline), and its goal is a star of its colour.
+
+    Returns:
+        ``{"world": [patches], "paths": [Line2D], "goals": [Line2D], "ends": [Circle]}``.
+    """
+    ax = _axes(ax)
+    c0 = np.asarray(world.workspace.center) * MM
+    patches = [Circle(c0, world.workspace.radius * MM, fill=False, color="k", lw=1.5)]
+    patches += [Circle(np.asarray(ob.center) * MM, ob.radius * MM, color="0.35")
+                for ob in world.obstacles]
+    for patch in patches:
+        ax.add_patch(patch)
+    out: dict[str, Any] = {"world": patches, "paths": [], "goals": [], "ends": []}
+    for i, r in enumerate(world.radii):
+        colour = robot_colour(i)
+        p = result.pose[:, i, :2] * MM
+        ax.add_patch(Circle(p[0], r * MM, color=colour, alpha=0.15, lw=0))
+        end = Circle(p[-1], r * MM, fill=False, color=colour, lw=0.8)
+        ax.add_patch(end)
+        out["ends"].append(end)
+        (line,) = ax.plot(p[:, 0], p[:, 1], lw=1.0, color=colour, label=f"robot {i}")
+        out["paths"].append(line)
+        ax.plot(p[0, 0], p[0, 1], "o", color=colour, ms=4)
+        g = result.goals[i, :2] * MM
+        (goal,) = ax.plot(g[0], g[1], "*", color=colour, ms=10, mec="k", mew=0.5)
+        out["goals"].append(goal)
+    lim = world.workspace.radius * MM * 1.05
+    ax.set_xlim(c0[0] - lim, c0[0] + lim)
+    ax.set_ylim(c0[1] - lim, c0[1] + lim)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.legend(loc="upper right", fontsize="small")
+    ax.set_title(title)
+    return out
+
+
+def multi_navigation_figures(
+    world: MultiRobotWorld, result: MultiKinematicResult, label: str
+) -> dict[str, Figure]:
+    """Figs. 5, 6, 7 for one run of several robots, one colour per robot.
+
+    Fig. 5 holds every path with a goal marker each (:func:`plot_multi_trajectories`), fig. 6
+    every robot's log distance to its goal, fig. 7 one actuation panel per robot.
+
+    Args:
+        world: The shared world.
+        result: The run (:func:`controllers.simulate_multi`).
+        label: The title of the run (e.g. ``"kinematic_favoured"``).
+
+    Returns:
+        ``{"fig5_trajectories": Figure, "fig6_distance": Figure, "fig7_actuations": Figure}``.
+    """
+    n = result.n_robots
+    figs = {
+        "fig5_trajectories": Figure(figsize=(5.5, 5.5), layout="constrained"),
+        "fig6_distance": Figure(figsize=(6, 3.5), layout="constrained"),
+        "fig7_actuations": Figure(figsize=(6, 2.2 * n), layout="constrained"),
+    }
+    plot_multi_trajectories(world, result, ax=figs["fig5_trajectories"].add_subplot(),
+                            title=label)
+    ax = figs["fig6_distance"].add_subplot()
+    for i in range(n):
+        line = plot_distance(result.robot(i), ax=ax, title=label)
+        line.set_color(robot_colour(i))
+        line.set_label(f"robot {i}")
+    ax.legend(loc="upper right", fontsize="small")
+    for i, ax in enumerate(figs["fig7_actuations"].subplots(n, 1, squeeze=False)[:, 0]):
+        plot_actuations(result.robot(i), ax=ax, title=f"{label}: robot {i}")
     return figs
