@@ -19,7 +19,6 @@ rate, time to 100 um, final distance) and per axis (u_max and the sum of the dim
 from __future__ import annotations
 
 import os
-import pathlib
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -29,7 +28,12 @@ import numpy as np
 
 from controllers import CONTROLLERS
 from stickslip_mj.closed_loop.episodes import run_physics
-from stickslip_mj.closed_loop.scenario import PhysicsScenario, load_scenario, scenario_from_dict
+from stickslip_mj.closed_loop.scenario import (
+    PhysicsScenario,
+    load_scenario,
+    scenario_file,
+    scenario_from_dict,
+)
 from stickslip_mj.errors import UserError
 from stickslip_mj.maps.calibration import DEFAULT_GRID, calibrate
 from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS, DEFAULT_MARGIN, measure_constraint
@@ -107,14 +111,10 @@ def study_settings(scenario: str | os.PathLike = "paper_sim", *, t_end: float | 
         UserError: a value out of range, an unknown law, or a scenario that cannot be read.
     """
     from controllers import ScenarioError
-    from stickslip_mj import resources
 
     try:
         scen = load_scenario(scenario)
-        path = os.fspath(scenario)
-        if not os.path.exists(path):
-            path = resources.scenario_path(path)
-        text = pathlib.Path(path).read_text(encoding="utf-8")
+        text = scenario_file(scenario).read_text(encoding="utf-8")
     except ScenarioError as exc:
         raise UserError(str(exc)) from None
     phys = scen.physics

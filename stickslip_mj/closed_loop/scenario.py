@@ -309,12 +309,12 @@ def load_scenario(path_or_name: str | Path) -> PhysicsScenario:
         ScenarioError: Missing or unreadable file, unknown name, bad TOML, or an invalid world
             or setting.
     """
-    path = _scenario_file(path_or_name)
+    path = scenario_file(path_or_name)
     return scenario_from_dict(read_toml(path), name=path.stem)
 
 
-def _scenario_file(path_or_name: str | Path) -> Path:
-    """The file a path names, or the shipped scenario a bare name names."""
+def scenario_file(path_or_name: str | Path) -> Path:
+    """The file a path names, or the shipped scenario a bare name (``paper_sim``) names."""
     from stickslip_mj import resources
 
     path = Path(path_or_name)
@@ -332,7 +332,7 @@ def load_any_scenario(path_or_name: str | Path) -> PhysicsScenario | PhysicsMult
     Raises:
         ScenarioError: As :func:`load_scenario`, or an invalid ``[[robots]]`` table.
     """
-    path = _scenario_file(path_or_name)
+    path = scenario_file(path_or_name)
     data = read_toml(path)
     if is_multi(data):
         return multi_scenario_from_dict(data, name=path.stem)

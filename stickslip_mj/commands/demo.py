@@ -11,7 +11,6 @@ from stickslip_mj.commands import _args
 from stickslip_mj.outputs import json_text, output_set
 from stickslip_mj.physics.params import DEFAULT_PRESET, PRESET_NAMES
 from stickslip_mj.resources import SCENARIO_DIR
-from stickslip_mj.resources import scenario_path as resolve_scenario
 
 SCENARIO = SCENARIO_DIR / "paper_sim.toml"
 
@@ -39,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     out = _args.output_dir("--out", args.out)
     if args.t_end is not None:
         _args.number("--t-end", args.t_end, low=0.0, low_open=True, unit="s")
-    scenario = load_scenario(resolve_scenario(args.scenario))
+    scenario = load_scenario(args.scenario)
     _args.physics_run("--t-end", args.t_end, scenario, preset=args.preset,
                       runs=len(CONTROLLERS))
     with output_set(out) as stage:

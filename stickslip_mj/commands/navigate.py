@@ -23,7 +23,6 @@ from stickslip_mj.commands import _args
 from stickslip_mj.errors import UserError
 from stickslip_mj.outputs import check_finite, json_text, output_set, pause
 from stickslip_mj.physics.params import PRESET_NAMES
-from stickslip_mj.resources import scenario_path
 
 DEFAULT_OUT = Path("stickslip-out") / "navigate"
 
@@ -129,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
         _args.seed("--seed", args.seed)
     if args.t_end is not None:
         _args.number("--t-end", args.t_end, low=0.0, low_open=True, unit="s")
-    scenario = load_any_scenario(scenario_path(args.scenario))
+    scenario = load_any_scenario(args.scenario)
     seed = scenario.simulation.seed if args.seed is None else args.seed
     if isinstance(scenario, MultiScenario):
         if args.model != "kinematic":
@@ -168,15 +167,7 @@ def run(args: argparse.Namespace) -> int:
             )
         pause("trajectory")
         figs = _write_figures(scenario, f"{args.model}_{args.controller}", res, stage)
-        summary: dict[str, Any] = {
-            "scenario": str(args.scenario),
-            "model": args.model,
-            "controller": args.controller,
-            **res.summary(),
-            "seed": seed,
-            "trajectory": str(out / npz.name),
-            "figures": [str(out / f.name) for f in figs],
-        }
+        summary = _summary(args, res.summary(), seed, out / npz.name, out, figs)
         text = json_text(summary)
         pause("commit")
     if args.json:
@@ -191,6 +182,14 @@ def run(args: argparse.Namespace) -> int:
         )
         print(f"wrote {out / npz.name} and {len(figs)} figures in {out}")
     return 0
+
+
+def _summary(args: argparse.Namespace, numbers: dict, seed: int, trajectory: Path, out: Path,
+             figs: list[Path]) -> dict[str, Any]:
+    """The summary a run prints and writes: what was run, its numbers, where the files are."""
+    return {"scenario": str(args.scenario), "model": args.model, "controller": args.controller,
+            **numbers, "seed": seed, "trajectory": str(trajectory),
+            "figures": [str(out / f.name) for f in figs]}
 
 
 def _run_multi(args: argparse.Namespace, scenario: MultiScenario, out: Path, seed: int) -> int:
@@ -213,15 +212,7 @@ def _run_multi(args: argparse.Namespace, scenario: MultiScenario, out: Path, see
         })
         pause("trajectory")
         figs = _save_figures(multi_navigation_figures(scenario.world, res, label), label, stage)
-        summary: dict[str, Any] = {
-            "scenario": str(args.scenario),
-            "model": args.model,
-            "controller": args.controller,
-            **summary_numbers,
-            "seed": seed,
-            "trajectory": str(out / npz.name),
-            "figures": [str(out / f.name) for f in figs],
-        }
+        summary = _summary(args, summary_numbers, seed, out / npz.name, out, figs)
         text = json_text(summary)
         pause("commit")
     if args.json:
