@@ -19,7 +19,6 @@ from controllers import (
 )
 from stickslip_mj.cli import main
 from stickslip_mj.closed_loop.scenario import (
-    MULTI_PHYSICS_REFUSAL,
     PhysicsMultiScenario,
     PhysicsScenario,
     RobotPhysics,
@@ -177,11 +176,26 @@ def test_bad_input_gives_one_line_and_exit_2(tmp_path, capsys, case):
     assert not (tmp_path / "out").exists()
 
 
-def test_the_physics_model_refuses_several_robots_in_one_line(tmp_path, capsys):
-    rc = main(["navigate", "--model", "physics", "--scenario", "swap3", "--out", str(tmp_path)])
+def test_the_physics_model_runs_several_robots_in_one_scene(tmp_path, capsys):
+    out = tmp_path / "out"
+    rc = main(["navigate", "--model", "physics", "--scenario", "swap3", "--t-end", "0.05",
+               "--out", str(out), "--json"])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["model"] == "physics" and len(summary["robots"]) == 3
+    assert summary["collided"] is False and summary["min_pairwise_clearance_m"] > 0
+    names = sorted(p.name for p in out.iterdir())
+    stem = "swap3_physics_favoured"
+    assert {f"{stem}.npz", *(f"{stem}_robot{i}.npz" for i in range(3))} <= set(names)
+    assert summary["trajectory"] == str(out / f"{stem}.npz")
+
+
+def test_several_robots_refuse_a_preset_option(tmp_path, capsys):
+    rc = main(["navigate", "--model", "physics", "--scenario", "swap3", "--preset", "nominal",
+               "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err
-    assert rc == 2 and MULTI_PHYSICS_REFUSAL in err and err.count("\n") == 1
-    assert not list(tmp_path.iterdir())
+    assert rc == 2 and "--preset is not accepted with several robots" in err
+    assert err.count("\n") == 1 and not (tmp_path / "out").exists()
 
 
 # -- the kinematic command ---------------------------------------------------------------------

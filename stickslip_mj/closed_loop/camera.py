@@ -72,11 +72,12 @@ class LedPattern:
         m = built.model
         d = mujoco.MjData(m)
         mujoco.mj_kinematics(m, d)
-        body = d.body("platform")
+        prefix = built.robots[0].prefix  # the robot's own LEDs in a scene of several
+        body = d.body(prefix + "platform")
         rot = body.xmat.reshape(3, 3)
-        local = np.array([rot.T @ (d.site(n).xpos - body.xpos) for n in LED_SITES])
+        local = np.array([rot.T @ (d.site(prefix + n).xpos - body.xpos) for n in LED_SITES])
         # The LED geoms (emissive lenses) share the sites' names; their centres are the plane.
-        z = float(np.mean([d.geom(n).xpos[2] for n in LED_SITES])) + LED_PLANE_OFFSET
+        z = float(np.mean([d.geom(prefix + n).xpos[2] for n in LED_SITES])) + LED_PLANE_OFFSET
         return LedPattern(local[:, :2].copy(), z)
 
 
@@ -315,6 +316,121 @@ class RenderedCamera:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def find_pattern(pattern_xy: np.ndarray, points: np.ndarray) -> PatternFit | None:
+    """Find one robot's LED pattern among the LEDs of several robots, (k, 2) points, m.
+
+    Every set of 4 points no wider than the pattern (plus 1 mm) is fitted
+    (:func:`fit_pattern`); the pattern is found when exactly one set fits within FIT_TOLERANCE.
+    The robots' patterns differ (physics.world_scene.led3_position), so another robot's LEDs do
+    not fit.
+
+    Returns:
+        The fit, or None (no set fits, or two do).
+    """
+    pts = np.asarray(points, float)
+    span = float(np.max(np.linalg.norm(pattern_xy[:, None] - pattern_xy[None], axis=-1))) + 1e-3
+    far = np.linalg.norm(pts[:, None] - pts[None], axis=-1) > span
+    found = []
+    for subset in itertools.combinations(range(len(pts)), 4):
+        if far[np.ix_(subset, subset)].any():
+            continue
+        fit = fit_pattern(pattern_xy, pts[list(subset)])
+        if fit is not None:
+            found.append(fit)
+    return found[0] if len(found) == 1 else None
+
+
+# A robot's LEDs are within 7 mm of its centre, and between frames (40 ms at 25 Hz) it moves at
+# most u_max x 40 ms, about 1 mm; the nearest LED of another robot is at least 26 mm (two
+# platform radii) - 7 mm = 19 mm away. The LEDs within this distance of where a robot was last
+# seen are its own.
+TEAM_GATE = 0.010  # m
+
+
+class TeamFrames:
+    """One top camera over a scene of several robots: one picture per instant, shared by all.
+
+    Args:
+        camera: a :class:`RenderedCamera` of the whole scene (its noise, blur and framing).
+    """
+
+    def __init__(self, camera: RenderedCamera):
+        self.camera = camera
+        self.period = camera.period
+        self.covariance = camera.covariance
+        self._key: bytes | None = None
+        self._points = np.zeros((0, 2))
+
+    def points(self, qpos: np.ndarray) -> np.ndarray:
+        """The LED blobs on the LED plane, world x-y, (k, 2), m (one picture per state)."""
+        q = np.ascontiguousarray(qpos, float)
+        key = q.tobytes()
+        if key != self._key:
+            cam = self.camera
+            img = cam.last_image = cam.image(q)
+            px = detect_leds(img, threshold=cam.threshold, smooth_px=cam.smooth_px)
+            plane = cam.pattern.z_rest
+            self._points = (cam.projection.unproject_to_plane(px, z=plane)[:, :2] if len(px)
+                            else np.zeros((0, 2)))
+            self._key = key
+        return self._points
+
+    def close(self) -> None:
+        """Free the GL resources."""
+        self.camera.close()
+
+
+class TeamMember:
+    """One robot seen through the shared camera: its own pattern among every robot's LEDs.
+
+    Near where it was last seen (TEAM_GATE) its pattern is fitted to the LEDs there
+    (:func:`fit_pattern`); at the first frame, or when none fit there, it is searched for among
+    all of them (:func:`find_pattern`).
+
+    Args:
+        frames: the shared camera.
+        pattern: this robot's LEDs (:meth:`LedPattern.from_model` of its robot view).
+    """
+
+    def __init__(self, frames: TeamFrames, pattern: LedPattern):
+        self.frames = frames
+        self.pattern = pattern
+        self.period = frames.period
+        self.covariance = frames.covariance
+        self._last: np.ndarray | None = None
+
+    def measure(self, qpos: np.ndarray) -> np.ndarray | None:
+        """Measured [x, y, theta] (3,) of this robot in the scene at ``qpos``, or None."""
+        pts = self.frames.points(qpos)
+        fit = None
+        if self._last is not None:
+            near = pts[np.linalg.norm(pts - self._last, axis=1) < TEAM_GATE]
+            fit = fit_pattern(self.pattern.xy, near)
+        if fit is None:
+            fit = find_pattern(self.pattern.xy, pts)
+        if fit is None:
+            return None
+        self._last = fit.pose[:2].copy()
+        return fit.pose
+
+
+def team_cameras(settings: CameraSettings, built: BuiltModel, world: SphereWorld
+                 ) -> list[AnalyticCamera | TeamMember | None]:
+    """One camera per robot of a scene of several robots, from the ``[camera]`` table.
+
+    "analytic": one per robot, each measuring its own robot with its own seeded noise (seed +
+    robot index); "rendered": one shared picture (:class:`TeamFrames`) and one
+    :class:`TeamMember` per robot; "none": None each.
+    """
+    n = len(built.robots)
+    if settings.kind == "rendered":
+        shared = make_camera(settings, built, world)
+        frames = TeamFrames(shared)
+        return [TeamMember(frames, LedPattern.from_model(built.robot_view(i))) for i in range(n)]
+    return [make_camera(dataclasses.replace(settings, seed=settings.seed + i),
+                        built.robot_view(i), world) for i in range(n)]
 
 
 def make_camera(settings: CameraSettings, built: BuiltModel, world: SphereWorld

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers import CONTROLLERS, Controller, ScenarioError, a_for_period
+from controllers import CONTROLLERS, Controller, ScenarioError, SphereWorld, a_for_period
 from stickslip_mj.closed_loop.loop import LoopResult, LoopSettings, Sensing, run_closed_loop
 from stickslip_mj.closed_loop.scenario import PhysicsScenario
 from stickslip_mj.errors import UserError
@@ -114,13 +114,30 @@ def make_controllers(scenario: PhysicsScenario, kinds: Sequence[str], u_max: np.
 
 def make_sensing(scenario: PhysicsScenario, built: BuiltModel, seed: int) -> Sensing:
     """Camera and filter from the scenario's [camera] / [estimator] tables (none if absent)."""
-    cam_cfg, est_cfg = scenario.camera, scenario.estimator
-    if cam_cfg.kind == "none":
+    if scenario.camera.kind == "none":
         return Sensing()
     from stickslip_mj.closed_loop.camera import make_camera
+
+    camera = make_camera(dataclasses.replace(scenario.camera, seed=seed), built, scenario.world)
+    return sensing_with(scenario, built, camera)
+
+
+def sensing_with(scenario: PhysicsScenario, built: BuiltModel, camera) -> Sensing:
+    """The pose feedback of one robot with a given camera, and the scenario's filter around it.
+
+    The filter is the [estimator] table's (none: the camera's latest frame is used); without a
+    camera the robot's true pose is.
+
+    Args:
+        scenario: its [estimator] and [physics] stop distance.
+        built: the robot's model (its friction and sizes bound the filter's prediction).
+        camera: a camera (closed_loop.camera), or None.
+    """
+    if camera is None:
+        return Sensing()
     from stickslip_mj.closed_loop.estimation import FrictionLimitedPrediction, make_estimator
 
-    camera = make_camera(dataclasses.replace(cam_cfg, seed=seed), built, scenario.world)
+    est_cfg = scenario.estimator
     estimator = None
     stop = scenario.physics.stop_distance
     if est_cfg.kind != "none":
@@ -201,7 +218,7 @@ def run_physics(scenario: PhysicsScenario, kinds: Sequence[str] = CONTROLLERS, *
                               world=scenario.world, start=scenario.start, goal=scenario.goal,
                               settings=setup.settings, labels=list(kinds), sensing=sensing,
                               nthread=nthread, progress=progress)
-    world_meta = world_to_meta(scenario)
+    world_meta = world_to_meta(scenario.world)
     out = []
     for r in results:
         tr = r.trajectory
@@ -216,9 +233,8 @@ def run_physics(scenario: PhysicsScenario, kinds: Sequence[str] = CONTROLLERS, *
     return out
 
 
-def world_to_meta(scenario: PhysicsScenario) -> dict:
-    """The world in the JSON form a trajectory's meta carries (read by the renderer)."""
-    w = scenario.world
+def world_to_meta(w: SphereWorld) -> dict:
+    """A robot's world in the JSON form a trajectory's meta carries (read by the renderer)."""
     return {"workspace": {"center": [float(v) for v in w.workspace.center],
                           "radius": float(w.workspace.radius)},
             "obstacles": [{"center": [float(v) for v in o.center], "radius": float(o.radius)}

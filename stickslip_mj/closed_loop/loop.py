@@ -5,8 +5,10 @@ Every ``control_period`` (default 10 ms, ten drive cycles at 1 kHz) each simulat
 body velocity u. The inverse drive map turns u into one command per axis (stepping or scanning,
 scanning re-centring at the stroke end so a slow request never stalls); the robot's Drive turns
 them into six channel voltages with the waveform phase carried over from the last period; the
-Runner advances every robot by the period in C. Several robots (e.g. both controllers from the
-same start) run as one batch on all cores.
+Runner advances every robot by the period in C. Several simulations (e.g. both controllers from
+the same start) run as one batch on all cores, and one simulation may hold several robots in one
+scene (physics.world_scene.build_team_model): the loop's robots are then every robot of every
+simulation, simulation by simulation.
 
 One period is stepped in one place, :class:`ClosedLoop` (sense, decide, advance);
 :func:`run_closed_loop` drives it with controllers, the Gymnasium environment
@@ -240,7 +242,7 @@ class ControlInstant:
     Attributes:
         period: index of the instant (0 at reset); the time is ``period * control_period``.
         t: the instant, s.
-        qpos: physics state, (n, nq).
+        qpos: physics state of each simulation, (nsim, nq).
         pose: true poses, (n, 3), m, m, rad (theta in (-pi, pi]).
         used: the pose a controller is given (true pose, latest frame or estimate; NaN while the
             robot waits for its camera), (n, 3).
@@ -279,29 +281,36 @@ class ClosedLoop:
     its first camera frame) is held: its request is replaced by u = 0 and direction -2.
 
     Args:
-        models: navigation-scene models (stickslip_mj.physics.world_scene), one per robot.
+        models: navigation-scene models (stickslip_mj.physics.world_scene), one per simulation,
+            each with the same number of robots (robot k of simulation s is robot
+            ``s * nrobot + k`` of the loop).
         imaps: inverse drive maps, one per robot.
-        world: the controllers.SphereWorld (for clearance).
-        goal: goal pose [x, y, theta].
+        world: the controllers.SphereWorld (for clearance), or one per robot (each robot's own
+            inflated world).
+        goal: goal pose [x, y, theta], (3,) for all or one per robot, (n, 3).
         settings: timing.
         sensing: pose feedback per robot (default: the true pose); :meth:`reset` may replace it.
         nthread: worker threads (0: all cores).
         record: keep the physics record for :meth:`results` (memory grows with the run).
 
     Raises:
-        ValueError: a control period that is not a whole number of records.
+        ValueError: a control period that is not a whole number of records, or models with
+            different numbers of robots.
         UserError: with ``record``, records of ``settings.t_end`` that would not fit in memory.
     """
 
     def __init__(self, models: Sequence[BuiltModel], imaps: Sequence[InverseMap], *,
-                 world: SphereWorld, goal: Sequence[float],
+                 world: SphereWorld | Sequence[SphereWorld], goal: Sequence[float] | np.ndarray,
                  settings: LoopSettings = LoopSettings(),
                  sensing: Sequence[Sensing] | None = None, nthread: int = 0, record: bool = True):
         self.models = list(models)
-        self.n = len(self.models)
+        self.nrobot = len(self.models[0].robots)
+        if any(len(m.robots) != self.nrobot for m in self.models):
+            raise ValueError("every simulation of a closed loop needs the same number of robots")
+        self.n = len(self.models) * self.nrobot
         self.imaps = list(imaps)
-        self.world = world
-        self.goal = np.asarray(goal, float)
+        self.worlds = ([world] * self.n if isinstance(world, SphereWorld) else list(world))
+        self.goal = np.broadcast_to(np.asarray(goal, float), (self.n, 3)).copy()
         self.settings = settings
         self.sensing = list(sensing or [Sensing() for _ in range(self.n)])
         self.record = bool(record)
@@ -315,8 +324,13 @@ class ClosedLoop:
                 abs(self.steps * self.dt - settings.control_period) > 1e-12:
             raise ValueError("control_period must be a multiple of record_every timesteps")
         self.periods = int(math.ceil(settings.t_end / settings.control_period - 1e-9))
-        self.drives = [Drive(m.preset.robot, m.preset.amplifier) for m in self.models]
-        self._bump = [int(m.model.sensor("bumper_contact").adr[0]) for m in self.models]
+        slots = [(s, k, m.robots[k].preset) for s, m in enumerate(self.models)
+                 for k in range(self.nrobot)]
+        self._sim = np.array([s for s, _, _ in slots])
+        addresses = [self.models[s].address(k) for s, k, _ in slots]
+        self._channels = [a.channels for a in addresses]
+        self._bump = [a.bumper for a in addresses]
+        self.drives = [Drive(p.robot, p.amplifier) for _, _, p in slots]
         self.now: ControlInstant | None = None
         self.last_controls: np.ndarray | None = None
 
@@ -330,7 +344,7 @@ class ClosedLoop:
         """Every robot at rest at its start, the drives at zero; the first instant sensed.
 
         Args:
-            start: start pose [x, y, theta], (3,) for all or (n, 3).
+            start: start pose [x, y, theta], (3,) for all (one robot per simulation) or (n, 3).
             sensing: new pose feedback per robot (default: keep the current one).
 
         Returns:
@@ -338,7 +352,9 @@ class ClosedLoop:
         """
         if sensing is not None:
             self.sensing = list(sensing)
-        self.runner.reset(start)
+        start = np.asarray(start, float)
+        self.runner.reset(start if start.ndim == 1 else
+                          start.reshape(len(self.models), self.nrobot, 3))
         for d in self.drives:
             d.reset()
         batch = self.runner.batch
@@ -363,14 +379,14 @@ class ClosedLoop:
         """Read the poses, take the camera frames that are due, apply the stop rule."""
         t = period * self.settings.control_period
         qpos = self.runner.batch.bind("qpos").copy()
-        truth = self.runner.poses(qpos)
+        truth = self.runner.all_poses(qpos).reshape(self.n, 3)
         used_all = np.empty((self.n, 3))
         measured = np.full((self.n, 3), np.nan)
         for i, s in enumerate(self.sensing):
             used = truth[i]
             if s.camera is not None:
                 if t + 1e-12 >= self._next_frame[i]:
-                    z = s.camera.measure(qpos[i])
+                    z = s.camera.measure(qpos[self._sim[i]])
                     self._next_frame[i] += s.camera.period
                     if z is not None:
                         measured[i] = self._latest[i] = z
@@ -382,7 +398,8 @@ class ClosedLoop:
             used_all[i] = used
             have_pose = not np.isnan(used[0])  # else the robot waits for its camera
             if self._active[i] and have_pose and \
-                    stop_reached(float(np.hypot(*(used[:2] - self.goal[:2]))), s.stop_distance):
+                    stop_reached(float(np.hypot(*(used[:2] - self.goal[i, :2]))),
+                                 s.stop_distance):
                 self._active[i] = False
                 self._stopped[i] = t
         for key, value in (("pose", truth), ("used", used_all), ("measured", measured)):
@@ -436,19 +453,20 @@ class ClosedLoop:
             raise ValueError(f"the run is at its end, t_end = {self.settings.t_end:g} s")
         u, commands = self._request
         self._request = None
-        ctrl = np.empty((self.n, self.steps, 6))
+        ctrl = np.empty((len(self.models), self.steps, self.runner.model.nu))
         for i in range(self.n):
             if commands is None or commands[i] is None:
                 cmds = commands_for(self.imaps[i], u[i] if u is not None else np.zeros(3))
             else:
                 cmds = commands[i]
-            ctrl[i] = self.drives[i].generate(cmds, self.steps, self.dt)
+            ctrl[self._sim[i], :, self._channels[i]] = self.drives[i].generate(
+                cmds, self.steps, self.dt)
             est = self.sensing[i].estimator
             if est is not None:
                 est.predict(u[i], self.settings.control_period)
         chunk = self.runner.step(ctrl)
         self.last_controls = ctrl
-        collided = np.array([bool(np.any(chunk.sensordata[i, :, self._bump[i]] > 0))
+        collided = np.array([bool(np.any(chunk.sensordata[self._sim[i], :, self._bump[i]] > 0))
                              for i in range(self.n)])
         self._collided |= collided
         if self._recorder is not None:
@@ -485,13 +503,13 @@ class ClosedLoop:
         out = []
         for i in range(self.n):
             pose = log["pose"][i]
-            dist = np.hypot(*(pose[:, :2] - self.goal[:2]).T)
-            clear = np.asarray(self.world.clearance(pose[:, :2]))
+            dist = np.hypot(*(pose[:, :2] - self.goal[i, :2]).T)
+            clear = np.asarray(self.worlds[i].clearance(pose[:, :2]))
             out.append(LoopResult(
                 label=labels[i], trajectory=trajs[i], t=t, pose=pose, used=log["used"][i],
                 measured=log["measured"][i], u=log["u"][i], direction=log["direction"][i],
                 distance=dist, clearance=clear, collided=bool(self._collided[i]),
-                stopped_at=self._stopped[i], goal=self.goal))
+                stopped_at=self._stopped[i], goal=self.goal[i]))
         return out
 
 

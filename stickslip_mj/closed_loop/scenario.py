@@ -135,18 +135,13 @@ class RobotPhysics:
 ROBOT_KEYS = ("preset", "seed")
 """The keys of each ``[[robots]]`` table this module reads, beside the controllers' ones."""
 
-MULTI_PHYSICS_REFUSAL = ("several robots run on the kinematic model only; the physics scene for "
-                         "several robots is not built yet")
-"""The one line with which the physics model refuses a :class:`PhysicsMultiScenario`."""
-
-
 @dataclass(frozen=True)
 class PhysicsMultiScenario(MultiScenario):
     """A validated scenario of several robots with the settings of the MuJoCo closed loop.
 
     ``[physics]``, ``[camera]`` and ``[estimator]`` apply to every robot; each robot's own
-    preset and build seed are in :attr:`robots`. The kinematic model runs it; the physics scene
-    for several robots is not built yet (:data:`MULTI_PHYSICS_REFUSAL`).
+    preset and build seed are in :attr:`robots`. Both models run it; the physics puts every robot
+    in one MuJoCo scene (stickslip_mj.closed_loop.team).
 
     Attributes:
         physics: MuJoCo closed-loop settings (shared).

@@ -18,7 +18,7 @@ from controllers import (
     simulate,
     simulate_multi,
 )
-from stickslip_mj.closed_loop.scenario import MULTI_PHYSICS_REFUSAL, load_any_scenario
+from stickslip_mj.closed_loop.scenario import load_any_scenario
 from stickslip_mj.commands import _args
 from stickslip_mj.errors import UserError
 from stickslip_mj.outputs import check_finite, json_text, output_set, pause
@@ -84,7 +84,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="steer the robot to a goal with a navigation function",
         description="Simulate a scenario (TOML, see docs/navigation.md) under the favoured-"
         "direction or whole-space law; write the trajectory (.npz) and figures 5-7. A scenario "
-        "of several robots ([[robots]]) runs on the kinematic model.",
+        "of several robots ([[robots]]) runs them under one central law, on either model (on "
+        "the physics all in one MuJoCo scene).",
     )
     p.add_argument("--model", choices=sorted(MODELS), default="kinematic")
     p.add_argument("--controller", choices=CONTROLLERS, default="favoured")
@@ -131,8 +132,12 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_any_scenario(args.scenario)
     seed = scenario.simulation.seed if args.seed is None else args.seed
     if isinstance(scenario, MultiScenario):
-        if args.model != "kinematic":
-            raise UserError(f"--model {args.model}: {MULTI_PHYSICS_REFUSAL}")
+        if args.model == "physics":
+            if args.preset is not None:
+                raise UserError("--preset is not accepted with several robots; give each "
+                                "robot's preset in its [[robots]] table")
+            _args.physics_run("--t-end", args.t_end, scenario, preset=None,
+                              runs=len(scenario.robots))
         return _run_multi(args, scenario, out, seed)
     if args.model == "physics":
         _args.physics_run("--t-end", args.t_end, scenario, preset=args.preset, runs=1)
@@ -192,11 +197,28 @@ def _summary(args: argparse.Namespace, numbers: dict, seed: int, trajectory: Pat
             "figures": [str(out / f.name) for f in figs]}
 
 
+def _run_team_physics(scenario: MultiScenario, controller: str, seed: int, *,
+                      t_end: float | None, json_out: bool):
+    """Several robots in one MuJoCo scene (stickslip_mj.closed_loop.team)."""
+    from stickslip_mj.closed_loop.team import run_team_physics
+    from stickslip_mj.progress import Progress
+
+    with Progress(f"physics {controller}, {len(scenario.robots)} robots",
+                  enabled=not json_out) as progress:
+        return run_team_physics(scenario, controller, t_end=t_end, seed=seed,
+                                progress=progress)
+
+
 def _run_multi(args: argparse.Namespace, scenario: MultiScenario, out: Path, seed: int) -> int:
-    """``navigate`` for a scenario of several robots (kinematic model): npz, figures, summary."""
+    """``navigate`` for a scenario of several robots (either model): npz, figures, summary."""
     from stickslip_mj.viz.plots_navigation import multi_navigation_figures
 
-    res = _run_kinematic_multi(scenario, args.controller, seed)
+    pause("loaded")
+    if args.model == "physics":
+        res = _run_team_physics(scenario, args.controller, seed, t_end=args.t_end,
+                                json_out=args.json)
+    else:
+        res = _run_kinematic_multi(scenario, args.controller, seed)
     summary_numbers = res.summary()
     check_finite(summary_numbers)
     stem = f"{scenario.name}_{args.model}_{args.controller}"
@@ -204,12 +226,18 @@ def _run_multi(args: argparse.Namespace, scenario: MultiScenario, out: Path, see
     with output_set(out) as stage:
         pause("simulated")
         npz = stage / f"{stem}.npz"
-        _write_npz(npz, {
-            "t": res.t, "q": res.pose, "u": res.u, "error": res.error,
-            "direction": res.direction, "distance": res.distance, "clearance": res.clearance,
-            "pairwise_clearance": res.pairwise_clearance, "pairs": res.pairs,
-            "goal": scenario.goals, "radius": scenario.world.radius_array,
-        })
+        if args.model == "physics":
+            from stickslip_mj.closed_loop.team import save_team
+
+            save_team(res, stage, stem)
+        else:
+            _write_npz(npz, {
+                "t": res.t, "q": res.pose, "u": res.u, "error": res.error,
+                "direction": res.direction, "distance": res.distance,
+                "clearance": res.clearance, "pairwise_clearance": res.pairwise_clearance,
+                "pairs": res.pairs, "goal": scenario.goals,
+                "radius": scenario.world.radius_array,
+            })
         pause("trajectory")
         figs = _save_figures(multi_navigation_figures(scenario.world, res, label), label, stage)
         summary = _summary(args, summary_numbers, seed, out / npz.name, out, figs)
@@ -218,11 +246,13 @@ def _run_multi(args: argparse.Namespace, scenario: MultiScenario, out: Path, see
     if args.json:
         print(text)
         return 0
-    arrived = sum(t is not None for t in res.time_to_100um_s)
+    robots = summary_numbers["robots"]
+    arrived = sum(r["time_to_100um_s"] is not None for r in robots)
     gap = res.min_pairwise_clearance_m
     print(
         f"{args.controller} ({args.model}) on {scenario.name}: {arrived} of {res.n_robots} "
-        f"robots within 100 um, largest final distance {res.final_distance_m.max():.3g} m, "
+        f"robots within 100 um, largest final distance "
+        f"{max(r['final_distance_m'] for r in robots):.3g} m, "
         f"closest pair {'n/a' if gap is None else f'{gap * 1e3:.3g} mm'}, "
         f"{'COLLIDED' if res.any_collided else 'no collision'}"
     )

@@ -24,7 +24,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "write RUN_snapshots.png (initial, intermediate and final configurations with the path, "
         "the world and a scale bar) and RUN.mp4 (or RUN.gif without ffmpeg). See docs/render.md.",
     )
-    p.add_argument("run_file", metavar="RUN.npz", type=Path, help="trajectory file")
+    p.add_argument("run_file", metavar="RUN.npz", type=Path, nargs="+",
+                   help="trajectory file; for a run of several robots, every robot's file "
+                        "(RUN_robot0.npz RUN_robot1.npz ...), replayed into one scene")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output dir ({DEFAULT_OUT})")
     p.add_argument("--camera", default="top", help=f"{' or '.join(CAMERAS)} (default top)")
     p.add_argument("--width", default="640", help=f"image width, px, 1..{MAX_SIZE} (640)")
@@ -64,35 +66,39 @@ def run(args: argparse.Namespace) -> int:
     if args.camera not in CAMERAS:
         raise UserError(f"unknown --camera {args.camera!r}; choose one of {', '.join(CAMERAS)}")
     out = _args.output_dir("--out", args.out)
-    traj = Trajectory.load(args.run_file)
-    t = np.asarray(traj.t, float)
-    if len(t) < 2 or not np.all(np.isfinite(t)) or not np.all(np.diff(t) > 0):
-        raise UserError(f"{args.run_file}: its times must increase from sample to sample "
-                        f"(a run of at least two samples); cannot replay it")
-    stem = args.run_file.stem
-    built, matches = replay_model(traj)
+    trajs = [Trajectory.load(f) for f in args.run_file]
+    for f, tr in zip(args.run_file, trajs, strict=True):
+        t = np.asarray(tr.t, float)
+        if len(t) < 2 or not np.all(np.isfinite(t)) or not np.all(np.diff(t) > 0):
+            raise UserError(f"{f}: its times must increase from sample to sample "
+                            f"(a run of at least two samples); cannot replay it")
+    traj = trajs[0]
+    first = args.run_file[0]
+    stem = first.stem if len(trajs) == 1 else first.stem.removesuffix("_robot0")
+    built, matches = replay_model(trajs)
     note = None if matches else (
-        f"{args.run_file} was recorded with model hash {str(traj.meta.get('model_hash'))[:12]}, "
+        f"{first} was recorded with model hash {str(traj.meta.get('model_hash'))[:12]}, "
         f"the model files now hash {built.model_hash[:12]}; rendering with the current model")
     if note and not args.json:
         print(f"note: {note}")
     times, speed = video_times(traj, fps, vsec)
     with output_set(out) as stage:
-        snaps = snapshots(traj, panels=panels, camera=args.camera, width=width, height=height,
+        snaps = snapshots(trajs, panels=panels, camera=args.camera, width=width, height=height,
                           built=built)
         fig = snapshot_sheet(snaps, title=f"{stem} ({traj.meta.get('preset')}, {args.camera} "
                                           f"camera)")
         sheet = out / save_figure(fig, stage / f"{stem}_snapshots.png", dpi=150).name
         video = None
         if not args.no_video:
-            with Renderer(traj, camera=args.camera, width=width, height=height,
+            with Renderer(trajs, camera=args.camera, width=width, height=height,
                           built=built) as r:
                 frames = (r.render(int(i), overlay=True) for i in nearest_samples(traj, times))
                 video = out / write_video(frames, stage / f"{stem}.mp4", fps=fps,
                                           total=len(times),
                                           progress=False if args.json else None).name
         summary = dict(
-            trajectory=str(args.run_file), snapshot_sheet=str(sheet),
+            trajectory=str(first) if len(trajs) == 1 else [str(f) for f in args.run_file],
+            snapshot_sheet=str(sheet),
             panels=len(snaps.times), scale_bar_m=float(snaps.bar_length),
             video=None if video is None else str(video),
             video_frames=None if video is None else len(times),

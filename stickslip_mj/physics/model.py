@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import pathlib
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -22,6 +24,74 @@ AXES = ("radial", "tangential")
 # Actuator and joint names in control order: leg0_radial, leg0_tangential, leg1_radial, ...
 CHANNELS = tuple(f"leg{i}_{a}" for i in LEGS for a in AXES)
 FOOT_GEOMS = tuple(f"foot{i}" for i in LEGS)
+# contype/conaffinity bit of the collision discs (bumpers) of robots, obstacles and walls: never
+# set on the plate or the feet, so the stick-slip contacts do not see them
+# (stickslip_mj.physics.world_scene).
+BUMPER_GROUP = 2
+
+
+@dataclass(frozen=True)
+class RobotSlot:
+    """One robot of a scene: the prefix of its element names and what it was built from.
+
+    Attributes:
+        prefix: prepended to every element name of the robot ("" for the first robot, whose
+            elements keep the names of ``miniman3.xml``; ``"r1/"``, ... for the others).
+        preset: the robot's preset.
+        rest_xy: where the robot is settled before it is placed, m (apart from the others).
+    """
+
+    prefix: str
+    preset: Preset
+    rest_xy: tuple[float, float] = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class RobotAddress:
+    """Where one robot's state, controls and sensors are in a compiled model.
+
+    Attributes:
+        root: qpos address of its free joint.
+        legs: qpos addresses of its six leg joints, in CHANNELS order, (6,).
+        leg_dofs: dof addresses of the same joints, (6,).
+        channels: its actuator indices (a slice of ctrl), in CHANNELS order.
+        foot_sensors: sensordata addresses of its three foot contact sensors ("found",
+            then the force), or None where the model has none.
+        bumper: sensordata address of its bumper contact sensor, or None (no world added).
+    """
+
+    root: int
+    legs: np.ndarray
+    leg_dofs: np.ndarray
+    channels: slice
+    foot_sensors: tuple[int, ...] | None
+    bumper: int | None
+
+
+def robot_address(model: mujoco.MjModel, prefix: str = "") -> RobotAddress:
+    """The addresses of the robot whose element names start with ``prefix``, read by name.
+
+    Raises:
+        ValueError: its actuators are not six consecutive controls in CHANNELS order.
+    """
+    joints = [model.joint(prefix + n).id for n in CHANNELS]
+    acts = [model.actuator(prefix + n).id for n in CHANNELS]
+    if acts != list(range(acts[0], acts[0] + len(CHANNELS))):
+        raise ValueError(f"the actuators of robot {prefix!r} are not consecutive: {acts}")
+
+    def sensor(name: str) -> int | None:
+        try:
+            return int(model.sensor(prefix + name).adr[0])
+        except KeyError:
+            return None
+
+    feet = [sensor(f"{f}_contact") for f in FOOT_GEOMS]
+    return RobotAddress(
+        root=int(model.jnt_qposadr[model.joint(prefix + "root").id]),
+        legs=np.array([model.jnt_qposadr[j] for j in joints]),
+        leg_dofs=np.array([model.jnt_dofadr[j] for j in joints]),
+        channels=slice(acts[0], acts[0] + len(CHANNELS)),
+        foot_sensors=None if None in feet else tuple(feet), bumper=sensor("bumper_contact"))
 
 
 @dataclass(frozen=True)
@@ -33,16 +103,36 @@ class BuiltModel:
         preset: the preset applied.
         model_hash: sha256 over the model files (XML and meshes), hex.
         scene: path of the scene XML.
+        robots: the robots of the scene, one slot each (default: one robot, the preset's,
+            with the names of ``miniman3.xml``); ``preset`` is the first robot's.
     """
 
     model: mujoco.MjModel
     preset: Preset
     model_hash: str
     scene: pathlib.Path
+    robots: tuple[RobotSlot, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.robots:
+            object.__setattr__(self, "robots", (RobotSlot("", self.preset),))
+
+    def address(self, robot: int = 0) -> RobotAddress:
+        """Where robot ``robot``'s state, controls and sensors are (:func:`robot_address`)."""
+        return robot_address(self.model, self.robots[robot].prefix)
 
     def qpos_address(self, joint: str) -> int:
-        """Address in qpos of a joint, by name."""
-        return int(self.model.jnt_qposadr[self.model.joint(joint).id])
+        """Address in qpos of a joint of the first robot, by its name in ``miniman3.xml``."""
+        return int(self.model.jnt_qposadr[self.model.joint(self.robots[0].prefix + joint).id])
+
+    def robot_view(self, robot: int) -> BuiltModel:
+        """Robot ``robot`` of the scene as the first and only one.
+
+        The same compiled model, with that robot's preset: for the provenance checks of its
+        maps, and for its camera.
+        """
+        slot = self.robots[robot]
+        return dataclasses.replace(self, preset=slot.preset, robots=(slot,))
 
 
 def files_hash(scene: pathlib.Path = SCENE_XML) -> str:
@@ -72,9 +162,14 @@ def load_spec(scene: pathlib.Path = SCENE_XML) -> mujoco.MjSpec:
 
 
 def apply_preset(spec: mujoco.MjSpec, preset: Preset) -> None:
-    """Write the preset's parameters into the spec, by element name."""
-    robot, tube, amp, imp, num = (preset.robot, preset.robot.tube, preset.amplifier,
-                                  preset.imperfections, preset.numerics)
+    """Write the preset's parameters into the scene's spec, by element name."""
+    apply_numerics(spec, preset)
+    apply_robot(spec, preset)
+
+
+def apply_numerics(spec: mujoco.MjSpec, preset: Preset) -> None:
+    """The solver options and the plate's impedance of the preset (the scene's part)."""
+    num = preset.numerics
     opt = spec.option
     opt.timestep = num.timestep
     opt.impratio = num.impratio
@@ -84,9 +179,19 @@ def apply_preset(spec: mujoco.MjSpec, preset: Preset) -> None:
     opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     # Numerics.integrator is one of params.INTEGRATORS, MuJoCo's names (validated).
     opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{num.integrator.upper()}")
-    d = num.contact_impedance
-    solimp = [d, d, 0.001, 0.5, 2.0]
+    _element(spec.geom, "geom", "plate").solimp = _solimp(preset)
 
+
+def _solimp(preset: Preset) -> list[float]:
+    d = preset.numerics.contact_impedance
+    return [d, d, 0.001, 0.5, 2.0]
+
+
+def apply_robot(spec: mujoco.MjSpec, preset: Preset) -> None:
+    """The preset's robot (sizes, masses, legs, feet, actuators) written into its elements."""
+    robot, tube, amp, imp = (preset.robot, preset.robot.tube, preset.amplifier,
+                             preset.imperfections)
+    solimp = _solimp(preset)
     plat = _element(spec.body, "body", "platform")
     height = robot.foot_radius + tube.length + robot.platform_thickness / 2
     plat.pos = [0.0, 0.0, height]
@@ -125,10 +230,10 @@ def apply_preset(spec: mujoco.MjSpec, preset: Preset) -> None:
             dyn = np.zeros(10)
             dyn[0] = amp.bandwidth_tau
             act.dynprm = dyn
-    _element(spec.geom, "geom", "plate").solimp = solimp
 
 
-def contact_solref(model: mujoco.MjModel, preset: Preset) -> tuple[float, float]:
+def contact_solref(model: mujoco.MjModel, preset: Preset, prefix: str = ""
+                   ) -> tuple[float, float]:
     """The feet's solref in MuJoCo's stiffness/damping form, (-K, -B).
 
     MuJoCo's direct solref is per unit of constraint-space mass: with an impedance d << 1 the
@@ -138,15 +243,23 @@ def contact_solref(model: mujoco.MjModel, preset: Preset) -> tuple[float, float]
     ``Robot`` computes from the materials.
     """
     robot = preset.robot
-    inv = float(model.body_invweight0[model.body(FOOT_GEOMS[0]).id][0])
+    inv = float(model.body_invweight0[model.body(prefix + FOOT_GEOMS[0]).id][0])
     return -robot.normal_stiffness * inv, -robot.normal_damping * inv
 
 
-def finish_model(model: mujoco.MjModel, preset: Preset) -> None:
-    """Set what needs the compiled model: the contact stiffness and damping of the feet."""
-    solref = contact_solref(model, preset)
-    for name in (*FOOT_GEOMS, "plate"):
-        model.geom_solref[model.geom(name).id] = solref
+def finish_model(model: mujoco.MjModel, robots: Preset | Sequence[RobotSlot]) -> None:
+    """Set what needs the compiled model: the contact stiffness and damping of the feet.
+
+    Every robot's feet get their own preset's; the plate gets the first robot's (the feet's
+    priority makes theirs the one used).
+    """
+    slots = [RobotSlot("", robots)] if isinstance(robots, Preset) else list(robots)
+    for slot in slots:
+        solref = contact_solref(model, slot.preset, slot.prefix)
+        for foot in FOOT_GEOMS:
+            model.geom_solref[model.geom(slot.prefix + foot).id] = solref
+    model.geom_solref[model.geom("plate").id] = contact_solref(model, slots[0].preset,
+                                                               slots[0].prefix)
 
 
 

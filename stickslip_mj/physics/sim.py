@@ -27,7 +27,7 @@ from mujoco import rollout as mj_rollout
 
 from stickslip_mj.errors import SimulationError, UserError
 from stickslip_mj.physics.drive import Axis, AxisCommand, Drive
-from stickslip_mj.physics.model import CHANNELS, FOOT_GEOMS, BuiltModel
+from stickslip_mj.physics.model import BUMPER_GROUP, CHANNELS, BuiltModel
 from stickslip_mj.physics.trajectory import Trajectory, quat_from_yaw, yaw_from_quat
 
 SETTLE_TIME = 20e-3  # s at zero volts before an episode: the feet take their static loads
@@ -76,24 +76,27 @@ def settled_state(built: BuiltModel) -> np.ndarray:
 
     Computed once per model and kept (keyed by the model and what the rest depends on).
 
-    The robot is let down onto its feet in a copy of the model whose tube and contact dampers
-    are raised to critical, so that it comes to its static equilibrium (the same springs and
-    loads, so the same rest) within SETTLE_TIME; the velocities are then zeroed. With the
-    light damping of the real materials (Q_m 75, restitution 0.97) the drop would ring for
-    tens of milliseconds into the episode.
+    The robots are let down onto their feet, each at its rest place, in a copy of the model whose
+    tube and contact dampers are raised to critical, so that they come to their static
+    equilibrium (the same springs and loads, so the same rest) within SETTLE_TIME; the
+    velocities are then zeroed. With the light damping of the real materials (Q_m 75,
+    restitution 0.97) the drop would ring for tens of milliseconds into the episode. The
+    bumpers collide with nothing meanwhile (an obstacle where a robot rests does not matter).
     """
     key, fp = id(built.model), _fingerprint(built.model)
     hit = _SETTLED.get(key)
     if hit is not None and hit[0] == fp:
         return hit[1].copy()
     m = copy.copy(built.model)
-    legs = [m.jnt_dofadr[m.joint(n).id] for n in CHANNELS]
-    critical = 2.0 * np.sqrt(m.jnt_stiffness[[m.joint(n).id for n in CHANNELS]]
-                             * built.preset.robot.tip_mass)
-    m.dof_damping[legs] = critical
+    for k, slot in enumerate(built.robots):
+        legs = built.address(k).leg_dofs
+        joints = [m.joint(slot.prefix + n).id for n in CHANNELS]
+        m.dof_damping[legs] = 2.0 * np.sqrt(m.jnt_stiffness[joints] * slot.preset.robot.tip_mass)
     for g in range(m.ngeom):
         if m.geom_solref[g, 0] < 0:  # stiffness/damping form: B = 2 sqrt(K) is critical
             m.geom_solref[g, 1] = -2.0 * math.sqrt(-m.geom_solref[g, 0])
+    m.geom_contype &= ~BUMPER_GROUP
+    m.geom_conaffinity &= ~BUMPER_GROUP
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
     nstep = int(round(SETTLE_TIME / m.opt.timestep))
@@ -107,21 +110,31 @@ def settled_state(built: BuiltModel) -> np.ndarray:
     return state.copy()
 
 
-def place(built: BuiltModel, state: np.ndarray, pose: Sequence[float]) -> np.ndarray:
-    """The settled ``state`` moved on the plate to pose [x, y, theta] (a rigid motion)."""
-    m = built.model
+def place(built: BuiltModel, state: np.ndarray, poses: Sequence[float] | np.ndarray
+          ) -> np.ndarray:
+    """The settled ``state`` with each robot moved rigidly on the plate to its pose.
+
+    Args:
+        built: the model.
+        state: a settled state (:func:`settled_state`).
+        poses: [x, y, theta] for a model of one robot, or one pose per robot, (nrobot, 3):
+            robot k at rest at its ``rest_xy`` goes to pose k.
+    """
     out = state.copy()
-    qadr = 1 + int(m.jnt_qposadr[m.joint("root").id])
-    x, y, th = (float(v) for v in pose)
-    if not all(math.isfinite(v) for v in (x, y, th)):
-        raise UserError(f"start pose {list(pose)!r} is not finite")
-    rot = quat_from_yaw(th)
-    pos = out[qadr:qadr + 3].copy()
-    c, s = math.cos(th), math.sin(th)
-    out[qadr:qadr + 3] = [c * pos[0] - s * pos[1] + x, s * pos[0] + c * pos[1] + y, pos[2]]
-    q = np.empty(4)
-    mujoco.mju_mulQuat(q, rot, out[qadr + 3:qadr + 7])
-    out[qadr + 3:qadr + 7] = q
+    poses = np.asarray(poses, float).reshape(len(built.robots), 3)
+    for k, slot in enumerate(built.robots):
+        if not np.all(np.isfinite(poses[k])):
+            raise UserError(f"start pose {poses[k].tolist()!r} is not finite")
+        qadr = 1 + built.address(k).root
+        x, y, th = (float(v) for v in poses[k])
+        rot = quat_from_yaw(th)
+        pos = out[qadr:qadr + 3].copy()
+        pos[:2] -= slot.rest_xy
+        c, s = math.cos(th), math.sin(th)
+        out[qadr:qadr + 3] = [c * pos[0] - s * pos[1] + x, s * pos[0] + c * pos[1] + y, pos[2]]
+        q = np.empty(4)
+        mujoco.mju_mulQuat(q, rot, out[qadr + 3:qadr + 7])
+        out[qadr + 3:qadr + 7] = q
     return out
 
 
@@ -145,7 +158,8 @@ def record_values(model: mujoco.MjModel, *, contacts: bool) -> int:
     deflections, voltages, quaternion and the foot forces).
     """
     raw = 1 + model.nq + model.nu + (model.nsensordata if contacts else 0)
-    traj = 1 + 3 + 1 + len(CHANNELS) + model.nu + 4 + (9 if contacts else 0)
+    robots = model.nu // len(CHANNELS)
+    traj = robots * (1 + 3 + 1 + 2 * len(CHANNELS) + 4 + (9 if contacts else 0))
     return 2 * raw + traj
 
 
@@ -185,7 +199,9 @@ class Runner:
 
     Args:
         models: one BuiltModel for every simulation, or a sequence, one per simulation (same
-            sizes: built from the shipped scene with different presets).
+            sizes: built from the shipped scene with different presets). A model may hold
+            several robots (physics.world_scene.build_team_model): each simulation then steps
+            all of them, with six channels of ctrl per robot.
         nsim: number of simulations when one model is given.
         nthread: worker threads (0: all cores).
         record_every: keep every k-th state.
@@ -207,8 +223,9 @@ class Runner:
         distinct = {id(b.model) for b in self.builts}
         if len(distinct) > 1:
             self.batch.set_models([b.model for b in self.builts])
-        self._root = int(self.model.jnt_qposadr[self.model.joint("root").id])
-        self._legs = np.array([self.model.jnt_qposadr[self.model.joint(n).id] for n in CHANNELS])
+        self.addresses = [self.built.address(k) for k in range(len(self.built.robots))]
+        self.nrobot = len(self.addresses)
+        self._roots = np.array([a.root for a in self.addresses])
         self._settled = {}
         self._rest_height = None
         self.step_count = 0
@@ -227,14 +244,21 @@ class Runner:
                           record_every=self.record_every, contacts=self.contacts)
 
     def reset(self, poses: np.ndarray | Sequence[float] | None = None) -> None:
-        """Every simulation at rest (settled, zero volts) at its start pose [x, y, theta].
+        """Every simulation at rest (settled, zero volts), each robot at its start pose.
 
         Args:
-            poses: (3,) for all or (nsim, 3); default the origin.
+            poses: [x, y, theta]: (3,) for all or (nsim, 3) with one robot per model;
+                (nrobot, 3) for all or (nsim, nrobot, 3) with several; default the origin
+                (one robot only).
         """
-        poses = np.zeros((self.nsim, 3)) if poses is None else np.asarray(poses, float)
-        if poses.ndim == 1:
-            poses = np.tile(poses, (self.nsim, 1))
+        if poses is None:
+            if self.nrobot > 1:
+                raise ValueError("a scene of several robots needs their start poses")
+            poses = np.zeros(3)
+        poses = np.asarray(poses, float)
+        if poses.ndim == (1 if self.nrobot == 1 else 2):
+            poses = np.broadcast_to(poses, (self.nsim, *poses.shape))
+        poses = poses.reshape(self.nsim, self.nrobot, 3)
         self.batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
         qpos, qvel, act = (self.batch.bind(n) for n in ("qpos", "qvel", "act"))
         m = self.model
@@ -246,7 +270,7 @@ class Runner:
             qpos[i] = st[1:1 + m.nq]
             qvel[i] = st[1 + m.nq:1 + m.nq + m.nv]
             act[i] = st[1 + m.nq + m.nv:1 + m.nq + m.nv + m.na]
-        self._rest_height = float(self._settled[id(self.builts[0].model)][1 + self._root + 2])
+        self._rest_height = self._settled[id(self.builts[0].model)][1 + self._roots + 2].copy()
         self.batch.forward()
         self.step_count = 0
 
@@ -254,8 +278,9 @@ class Runner:
         """Advance every simulation by ``ctrl.shape[1]`` steps.
 
         Args:
-            ctrl: channel voltages, (nsim, nstep, 6) or (nstep, 6) for all, V; nstep must be a
-                multiple of record_every.
+            ctrl: channel voltages, (nsim, nstep, nu) or (nstep, nu) for all, V, six per robot
+                (robot k's in ``addresses[k].channels``); nstep must be a multiple of
+                record_every.
 
         Returns:
             The sampled states.
@@ -298,23 +323,27 @@ class Runner:
                     f"warning(s) {', '.join(names) or 'unknown'}; no result is returned")
         if not np.isfinite(qpos).all():
             raise SimulationError("the state became non-finite (diverged); no result is returned")
-        z = qpos[:, :, self._root + 2]
+        z = qpos[:, :, self._roots + 2]
         lift = float(np.max(z - self._rest_height))
-        quat = qpos[:, :, self._root + 3:self._root + 7]
+        quat = np.stack([qpos[:, :, r + 3:r + 7] for r in self._roots], axis=2)
         tilt = 2 * np.arccos(np.clip(np.hypot(quat[..., 0], quat[..., 3]), -1.0, 1.0))
         if lift > MAX_LIFT or float(np.max(tilt)) > MAX_TILT:
             raise SimulationError(f"the platform left the plate (lift {lift * 1e3:.3g} mm, "
                                   f"tilt {math.degrees(float(np.max(tilt))):.3g} deg): the run "
                                   f"diverged; no result is returned")
 
-    def poses(self, qpos: np.ndarray) -> np.ndarray:
-        """[x, y, theta] from sampled qpos, (..., nq) -> (..., 3) (theta wrapped)."""
-        r = self._root
+    def poses(self, qpos: np.ndarray, robot: int = 0) -> np.ndarray:
+        """[x, y, theta] of one robot from sampled qpos, (..., nq) -> (..., 3) (theta wrapped)."""
+        r = int(self._roots[robot])
         return np.concatenate([qpos[..., r:r + 2],
                                yaw_from_quat(qpos[..., r + 3:r + 7])[..., None]], axis=-1)
 
+    def all_poses(self, qpos: np.ndarray) -> np.ndarray:
+        """[x, y, theta] of every robot, (..., nq) -> (..., nrobot, 3)."""
+        return np.stack([self.poses(qpos, k) for k in range(self.nrobot)], axis=-2)
+
     def current_poses(self) -> np.ndarray:
-        """Pose of every simulation now, (nsim, 3)."""
+        """Pose of every simulation's first robot now, (nsim, 3)."""
         return self.poses(self.batch.bind("qpos"))
 
 
@@ -343,7 +372,9 @@ class Recorder:
 
     def trajectories(self, initial: np.ndarray | None = None,
                      initial_sensordata: np.ndarray | None = None) -> list[Trajectory]:
-        """One Trajectory per simulation.
+        """One Trajectory per robot, simulation by simulation.
+
+        Robot k of simulation i is at ``i * nrobot + k``.
 
         ``initial`` qpos (nsim, nq) and sensordata are prepended at t = 0.
         """
@@ -361,28 +392,33 @@ class Recorder:
                 s = np.concatenate([s0, s], axis=1)
         out = []
         for i in range(r.nsim):
-            pose = r.poses(q[i])
-            pose[:, 2] = np.unwrap(pose[:, 2])
-            cf = None
-            if s is not None:
-                cf = contact_forces(r.builts[i], s[i])
-            meta = dict(self.meta, preset=r.builts[i].preset.name,
-                        model_hash=r.builts[i].model_hash, timestep=r.dt,
-                        record_every=r.record_every)
-            out.append(Trajectory(t=t.copy(), pose=pose, height=q[i, :, r._root + 2].copy(),
-                                  leg_deflection=q[i][:, r._legs].copy(), voltage=v[i].copy(),
-                                  quat=q[i, :, r._root + 3:r._root + 7].copy(),
-                                  contact_force=cf, meta=meta))
+            for k, adr in enumerate(r.addresses):
+                pose = r.poses(q[i], k)
+                pose[:, 2] = np.unwrap(pose[:, 2])
+                cf = None
+                if s is not None:
+                    cf = contact_forces(r.builts[i], s[i], k)
+                slot = r.builts[i].robots[k]
+                meta = dict(self.meta, preset=slot.preset.name,
+                            model_hash=r.builts[i].model_hash, timestep=r.dt,
+                            record_every=r.record_every)
+                if r.nrobot > 1:
+                    meta.update(robot=k, robots=r.nrobot)
+                out.append(Trajectory(
+                    t=t.copy(), pose=pose, height=q[i, :, adr.root + 2].copy(),
+                    leg_deflection=q[i][:, adr.legs].copy(), voltage=v[i][:, adr.channels].copy(),
+                    quat=q[i, :, adr.root + 3:adr.root + 7].copy(), contact_force=cf,
+                    meta=meta))
         return out
 
 
-def contact_forces(built: BuiltModel, sensordata: np.ndarray) -> np.ndarray:
-    """Foot contact forces from the contact sensors, (n, nsensordata) -> (n, 3 feet, 3), N."""
-    m = built.model
+def contact_forces(built: BuiltModel, sensordata: np.ndarray, robot: int = 0) -> np.ndarray:
+    """One robot's foot contact forces from the contact sensors.
+
+    (n, nsensordata) -> (n, 3 feet, 3), N.
+    """
     out = np.zeros((sensordata.shape[0], 3, 3))
-    for i, foot in enumerate(FOOT_GEOMS):
-        s = m.sensor(f"{foot}_contact")
-        adr = int(s.adr[0])
+    for i, adr in enumerate(built.address(robot).foot_sensors):
         out[:, i] = sensordata[:, adr + 1:adr + 4]
     return out
 

@@ -1,4 +1,10 @@
-"""EGL offscreen rendering of trajectories: framing, projection, frames, snapshot sheets."""
+"""EGL offscreen rendering of trajectories: framing, projection, frames, snapshot sheets.
+
+A run of one robot is one Trajectory; a run of several robots in one scene
+(stickslip_mj.closed_loop.team) is one Trajectory per robot, replayed together into the team's
+scene, each robot with its trail in its own colour. Every robot's goal (``meta['goal']``) is
+marked by a ring of its disc's radius and a cross.
+"""
 
 from __future__ import annotations
 
@@ -12,6 +18,7 @@ import numpy as np
 from stickslip_mj.errors import UserError
 from stickslip_mj.physics.model import CHANNELS, BuiltModel, build_model
 from stickslip_mj.physics.trajectory import Trajectory
+from stickslip_mj.physics.world_scene import build_team_model
 
 CAMERAS = ("top", "oblique")
 MAX_SIZE = 4096  # largest accepted image side, px (the offscreen buffer grows to fit up to this)
@@ -28,6 +35,7 @@ _VIEW_DIRECTION = {"top": (90.0, -90.0), "oblique": (90.0, -36.87)}  # azimuth, 
 _FOVY = 30.0  # vertical field of view of the framed camera, deg
 _MAX_TRAIL_SEGMENTS = 1500
 _RING_SEGMENTS = 160
+_GOAL_SEGMENTS = 48  # a goal ring's chords, and its cross's two strokes
 
 
 class EGLUnavailableError(UserError):
@@ -150,12 +158,13 @@ class Projection:
         return depth * (self.right_edge - self.left_edge) / (self.near * self.width)
 
 
-def frame_camera(traj: Trajectory, *, camera: str = "top", width: int = 640, height: int = 480,
-                 world: World | None = None, min_span: float = MIN_SPAN) -> CameraView:
+def frame_camera(traj: Trajectory | Sequence[Trajectory], *, camera: str = "top",
+                 width: int = 640, height: int = 480, world: World | None = None,
+                 min_span: float = MIN_SPAN) -> CameraView:
     """A view that fits the path, the robot around it and the world.
 
     Args:
-        traj: the trajectory (its x-y path is fitted).
+        traj: the trajectory, or one per robot (every x-y path is fitted).
         camera: "top" (straight down, image x = world x) or "oblique".
         width: image width, px (for the aspect ratio).
         height: image height, px.
@@ -171,8 +180,9 @@ def frame_camera(traj: Trajectory, *, camera: str = "top", width: int = 640, hei
     if camera not in CAMERAS:
         raise UserError(f"unknown camera {camera!r}; choose one of {', '.join(CAMERAS)}")
     margin = world.robot_radius if world is not None else ROBOT_RADIUS
-    lo = traj.pose[:, :2].min(axis=0) - margin
-    hi = traj.pose[:, :2].max(axis=0) + margin
+    xy = np.concatenate([t.pose[:, :2] for t in _as_list(traj)])
+    lo = xy.min(axis=0) - margin
+    hi = xy.max(axis=0) + margin
     if world is not None:
         discs = list(world.obstacles) + ([world.workspace] if world.workspace else [])
         for cx, cy, r in discs:
@@ -222,34 +232,64 @@ def camera_projection(model: mujoco.MjModel, view: CameraView, *, width: int, he
                       top=float(gl.frustum_top), width=int(width), height=int(height))
 
 
-def replay_model(traj: Trajectory) -> tuple[BuiltModel, bool]:
-    """Rebuild the model named by ``meta['preset']``.
+def _as_list(traj: Trajectory | Sequence[Trajectory]) -> list[Trajectory]:
+    return [traj] if isinstance(traj, Trajectory) else list(traj)
 
-    Returns:
-        The model and whether ``meta['model_hash']`` matches the current model files.
+
+def check_team(trajs: Sequence[Trajectory]) -> None:
+    """Refuse trajectories that are not the robots of one team run, in order.
 
     Raises:
-        UserError: no preset in the meta, or an unknown preset.
+        UserError: a robot index (``meta['robot']``, ``meta['robots']``) out of place, or
+            sample times that differ.
     """
-    preset = traj.meta.get("preset")
-    if not isinstance(preset, str):
+    n = len(trajs)
+    for k, tr in enumerate(trajs):
+        if tr.meta.get("robot") != k or tr.meta.get("robots") != n:
+            raise UserError(f"trajectory {k + 1} of {n} is not robot {k} of a run of {n} robots "
+                            f"(its meta says robot {tr.meta.get('robot')!r} of "
+                            f"{tr.meta.get('robots')!r}); give every robot's file of one run, "
+                            f"in robot order")
+        if len(tr.t) != len(trajs[0].t) or not np.array_equal(tr.t, trajs[0].t):
+            raise UserError(f"trajectory {k + 1} of {n} has other sample times than the first; "
+                            f"give the files of one run")
+
+
+def replay_model(traj: Trajectory | Sequence[Trajectory]) -> tuple[BuiltModel, bool]:
+    """Rebuild the model named by ``meta['preset']`` (the team's scene for several robots).
+
+    Returns:
+        The model and whether every ``meta['model_hash']`` matches the current model files.
+
+    Raises:
+        UserError: no preset in a meta, an unknown preset, or trajectories that are not one
+            team run (:func:`check_team`).
+    """
+    trajs = _as_list(traj)
+    presets = [t.meta.get("preset") for t in trajs]
+    if not all(isinstance(p, str) for p in presets):
         raise UserError("trajectory meta has no 'preset'; cannot rebuild the model to replay into")
-    built = build_model(preset)
-    return built, traj.meta.get("model_hash") == built.model_hash
+    if len(trajs) == 1:
+        built = build_model(presets[0])
+    else:
+        check_team(trajs)
+        built = build_team_model(presets, None)
+    return built, all(t.meta.get("model_hash") == built.model_hash for t in trajs)
 
 
-def sample_qpos(built: BuiltModel, traj: Trajectory, index: int) -> np.ndarray:
-    """The qpos (nq,) of sample ``index`` of ``traj``.
+def sample_qpos(built: BuiltModel, traj: Trajectory | Sequence[Trajectory], index: int
+                ) -> np.ndarray:
+    """The qpos (nq,) of sample ``index`` of ``traj`` (one trajectory per robot of ``built``).
 
-    The platform's free joint from the pose, height and quaternion, the legs from the
+    Each platform's free joint from its pose, height and quaternion, its legs from its
     deflections; any other coordinate at the model's ``qpos0``.
     """
     q = built.model.qpos0.copy()
-    root = built.qpos_address("root")
-    q[root:root + 3] = (*traj.pose[index, :2], traj.height[index])
-    q[root + 3:root + 7] = traj.quat[index]
-    for k, name in enumerate(CHANNELS):
-        q[built.qpos_address(name)] = traj.leg_deflection[index, k]
+    for k, tr in enumerate(_as_list(traj)):
+        adr = built.address(k)
+        q[adr.root:adr.root + 3] = (*tr.pose[index, :2], tr.height[index])
+        q[adr.root + 3:adr.root + 7] = tr.quat[index]
+        q[adr.legs] = tr.leg_deflection[index, :len(CHANNELS)]
     return q
 
 
@@ -320,8 +360,8 @@ class Renderer:
     through it, with the path so far.
 
     Args:
-        traj: the trajectory to replay, or None to render states only (then ``view`` and
-            ``built`` are needed).
+        traj: the trajectory to replay, or one per robot of a team run (replayed together), or
+            None to render states only (then ``view`` and ``built`` are needed).
         camera: "top" or "oblique" (framed by :func:`frame_camera`), ignored when ``view`` is set.
         width, height: image size, px (1..MAX_SIZE).
         view: an explicit camera view.
@@ -331,16 +371,18 @@ class Renderer:
         UserError: bad size or camera, or no trajectory and no view or model.
     """
 
-    def __init__(self, traj: Trajectory | None, *, camera: str = "top", width: int = 640,
-                 height: int = 480, view: CameraView | None = None,
+    def __init__(self, traj: Trajectory | Sequence[Trajectory] | None, *, camera: str = "top",
+                 width: int = 640, height: int = 480, view: CameraView | None = None,
                  built: BuiltModel | None = None):
         check_size(width, height)
         if traj is None and (view is None or built is None):
             raise UserError("a Renderer without a trajectory needs an explicit view and model")
-        self.traj = traj
-        self.built, self.hash_matches = (built, True) if built is not None else replay_model(traj)
-        self.world = World.from_meta(traj.meta) if traj is not None else None
-        self.view = view or frame_camera(traj, camera=camera, width=width, height=height,
+        self.trajs = [] if traj is None else _as_list(traj)
+        self.traj = self.trajs[0] if self.trajs else None
+        self.built, self.hash_matches = ((built, True) if built is not None
+                                         else replay_model(self.trajs))
+        self.world = World.from_meta(self.traj.meta) if self.traj is not None else None
+        self.view = view or frame_camera(self.trajs, camera=camera, width=width, height=height,
                                          world=self.world)
         self.width, self.height = int(width), int(height)
         m = self.model = self.built.model
@@ -361,7 +403,9 @@ class Renderer:
         self.option.sitegroup[:] = 0
         self.camera = mujoco.MjvCamera()
         self.view.apply(self.camera)
-        self.scene = mujoco.MjvScene(m, maxgeom=m.ngeom + _MAX_TRAIL_SEGMENTS + 400)
+        robots = max(1, len(self.trajs))
+        self.scene = mujoco.MjvScene(m, maxgeom=m.ngeom + 400 + robots * (
+            _MAX_TRAIL_SEGMENTS + _GOAL_SEGMENTS + 2))
         self._gl = _egl_context(self.width, self.height)
         self._ctx = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_150)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx)
@@ -374,8 +418,11 @@ class Renderer:
         start = self.projection.unproject_to_plane(
             np.array([0.05 * self.width, 0.86 * self.height]), z=self.line_width)
         self.bar = np.array([start, start + [self.bar_length, 0.0, 0.0]])
-        self._trail_idx = (None if traj is None else
-                           _trail_indices(traj.pose[:, :2], step=0.6 * self.line_width))
+        self._trail_idx = [_trail_indices(t.pose[:, :2], step=0.6 * self.line_width)
+                           for t in self.trajs]
+        self._colours = ([TRAIL_RGBA] if len(self.trajs) == 1 else
+                         [_robot_rgba(k) for k in range(len(self.trajs))])
+        self._goals = [_goal_of(t) for t in self.trajs]
 
     def set_state(self, qpos: np.ndarray) -> None:
         """Put the state ``qpos`` (the model's (nq,) vector) into the renderer's data."""
@@ -398,7 +445,7 @@ class Renderer:
         """
         if self.traj is None:
             raise UserError("this Renderer has no trajectory: use render_state(qpos)")
-        self.set_state(sample_qpos(self.built, self.traj, index))
+        self.set_state(sample_qpos(self.built, self.trajs, index))
         return self._draw(index if trail else -1, overlay=overlay,
                           time=float(self.traj.t[index]))
 
@@ -422,13 +469,25 @@ class Renderer:
     def _decorate(self, upto: int) -> None:
         w = self.line_width
         z = w  # capsules resting on the plate
-        if upto >= 0:
-            idx = self._trail_idx[self._trail_idx <= upto]
-            pts = np.column_stack([self.traj.pose[idx, :2], np.full(len(idx), z)])
-            pts = np.vstack([pts, [*self.traj.pose[upto, :2], z]])
-            for a, b in zip(pts[:-1], pts[1:], strict=True):
-                if np.any(a != b):
-                    self._capsule(a, b, w, TRAIL_RGBA)
+        for k, tr in enumerate(self.trajs):
+            colour = self._colours[k]
+            if upto >= 0:
+                idx = self._trail_idx[k][self._trail_idx[k] <= upto]
+                pts = np.column_stack([tr.pose[idx, :2], np.full(len(idx), z)])
+                pts = np.vstack([pts, [*tr.pose[upto, :2], z]])
+                for a, b in zip(pts[:-1], pts[1:], strict=True):
+                    if np.any(a != b):
+                        self._capsule(a, b, w, colour)
+            if self._goals[k] is not None:
+                (gx, gy), r = self._goals[k]
+                ang = np.linspace(0, 2 * np.pi, _GOAL_SEGMENTS - 1)
+                ring = np.column_stack([gx + r * np.cos(ang), gy + r * np.sin(ang),
+                                        np.full(len(ang), z)])
+                for a, b in zip(ring[:-1], ring[1:], strict=True):
+                    self._capsule(a, b, 0.6 * w, colour)
+                c = 0.35 * r
+                for dx, dy in ((c, c), (c, -c)):
+                    self._capsule([gx - dx, gy - dy, z], [gx + dx, gy + dy, z], 0.8 * w, colour)
         if self.world is not None:
             if self.world.workspace is not None:
                 cx, cy, r = self.world.workspace
@@ -480,6 +539,36 @@ class Renderer:
         self.close()
 
 
+def _robot_rgba(k: int) -> tuple[float, ...]:
+    """Robot ``k``'s trail colour: its colour in the figures (viz.plots_navigation)."""
+    from matplotlib.colors import to_rgba
+
+    from stickslip_mj.viz.plots_navigation import robot_colour
+
+    return to_rgba(robot_colour(k))
+
+
+def _goal_of(traj: Trajectory) -> tuple[tuple[float, float], float] | None:
+    """The goal's x-y and the robot disc's radius from the meta, or None when it has no goal.
+
+    Raises:
+        UserError: a goal that is not 2 or 3 finite numbers.
+    """
+    goal = traj.meta.get("goal")
+    if goal is None:
+        return None
+    try:
+        g = np.asarray(goal, float).reshape(-1)
+        if g.size not in (2, 3) or not np.all(np.isfinite(g)):
+            raise ValueError
+    except (TypeError, ValueError):
+        raise UserError(f"trajectory meta 'goal' {goal!r} is malformed: expected [x, y, theta] "
+                        f"in metres and radians") from None
+    world = World.from_meta(traj.meta)
+    radius = world.robot_radius if world is not None else ROBOT_RADIUS
+    return (float(g[0]), float(g[1])), radius
+
+
 def _trail_indices(xy: np.ndarray, *, step: float) -> np.ndarray:
     """Sample indices about ``step`` apart along the path (at most _MAX_TRAIL_SEGMENTS)."""
     arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
@@ -495,18 +584,20 @@ def check_size(width, height) -> None:
             raise UserError(f"{name} must be an integer from 1 to {MAX_SIZE} px, got {v!r}")
 
 
-def iter_frames(traj: Trajectory, times: Sequence[float], *, camera: str = "top",
+def iter_frames(traj: Trajectory | Sequence[Trajectory], times: Sequence[float], *,
+                camera: str = "top",
                 width: int = 640, height: int = 480, view: CameraView | None = None,
                 trail: bool = True, overlay: bool = False, built: BuiltModel | None = None
                 ) -> Iterator[np.ndarray]:
     """Yield the image at each time (the recorded sample at or before it), (H, W, 3) uint8."""
     with Renderer(traj, camera=camera, width=width, height=height, view=view,
                   built=built) as r:
-        for i in nearest_samples(traj, np.asarray(times, float)):
+        for i in nearest_samples(r.traj, np.asarray(times, float)):
             yield r.render(int(i), trail=trail, overlay=overlay)
 
 
-def render_frames(traj: Trajectory, *, camera: str = "top", width: int = 640, height: int = 480,
+def render_frames(traj: Trajectory | Sequence[Trajectory], *, camera: str = "top",
+                  width: int = 640, height: int = 480,
                   times: Sequence[float] | None = None, view: CameraView | None = None,
                   trail: bool = True, built: BuiltModel | None = None) -> np.ndarray:
     """Render the trajectory at ``times`` (default: every sample), (n, height, width, 3) uint8.
@@ -514,7 +605,7 @@ def render_frames(traj: Trajectory, *, camera: str = "top", width: int = 640, he
     Raises:
         UserError: bad camera or size; EGLUnavailableError when EGL cannot render.
     """
-    times = traj.t if times is None else np.asarray(times, float)
+    times = _as_list(traj)[0].t if times is None else np.asarray(times, float)
     frames = list(iter_frames(traj, times, camera=camera, width=width, height=height, view=view,
                               trail=trail, built=built))
     return np.stack(frames) if frames else np.zeros((0, height, width, 3), np.uint8)
@@ -538,15 +629,17 @@ class Snapshots:
     bar_length: float
 
 
-def snapshots(traj: Trajectory, *, panels: int = 4, camera: str = "top", width: int = 640,
-              height: int = 480, built: BuiltModel | None = None) -> Snapshots:
+def snapshots(traj: Trajectory | Sequence[Trajectory], *, panels: int = 4, camera: str = "top",
+              width: int = 640, height: int = 480, built: BuiltModel | None = None
+              ) -> Snapshots:
     """Render ``panels`` instants evenly spread from the first to the last sample."""
     if panels < 1:
         raise UserError(f"panels must be >= 1, got {panels}")
-    idx = np.unique(np.round(np.linspace(0, len(traj) - 1, panels)).astype(int))
+    first = _as_list(traj)[0]
+    idx = np.unique(np.round(np.linspace(0, len(first) - 1, panels)).astype(int))
     with Renderer(traj, camera=camera, width=width, height=height, built=built) as r:
         images = np.stack([r.render(int(i)) for i in idx])
-        return Snapshots(images, traj.t[idx], r.projection, r.bar, r.bar_length)
+        return Snapshots(images, first.t[idx], r.projection, r.bar, r.bar_length)
 
 
 def snapshot_sheet(snaps: Snapshots, *, title: str | None = None):

@@ -1,0 +1,268 @@
+"""Several robots in one MuJoCo scene under one central law: the physics of issue 11.
+
+The robots stand on the one plate of one scene (physics.world_scene.build_team_model), each with
+its own preset, its own inverse drive map and its own six channels. Every control period the
+central controller (controllers.MultiController, as MiCRoN's one central computer) is given
+every robot's pose at once and returns every robot's body velocity; the one
+:class:`~stickslip_mj.closed_loop.loop.ClosedLoop` turns them into waveforms and steps the whole
+scene in C. A robot touching an obstacle, the wall or another robot is read from its bumper's
+contact sensor.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers import (
+    CONTROLLERS,
+    MultiController,
+    MultiRobotWorld,
+    ScenarioError,
+    multi_a_for_period,
+)
+from stickslip_mj.closed_loop.camera import team_cameras
+from stickslip_mj.closed_loop.episodes import (
+    GOAL_DECAY_PER_PERIOD,
+    PHYSICS_HYSTERESIS,
+    physics_u_max,
+    sensing_with,
+    world_to_meta,
+)
+from stickslip_mj.closed_loop.loop import ClosedLoop, LoopResult, LoopSettings, Sensing
+from stickslip_mj.closed_loop.scenario import PhysicsMultiScenario
+from stickslip_mj.errors import UserError
+from stickslip_mj.files import atomic_savez
+from stickslip_mj.maps.calibration import InverseMap
+from stickslip_mj.physics.model import BuiltModel
+from stickslip_mj.physics.world_scene import build_team_model
+
+
+@dataclass(frozen=True)
+class TeamResult:
+    """One closed-loop episode of several robots in one scene.
+
+    Satisfies the figures' view of a multi-robot run (``n_robots``, ``pose``, ``goals``,
+    ``robot(i)``) as :class:`controllers.MultiKinematicResult` does.
+
+    Attributes:
+        label: the controller kind.
+        robots: each robot's record (its own distance to its own goal, its clearance to the
+            obstacles and the wall, its bumper's contacts with anything), in robot order.
+        radii: the robot discs' radii, (N,), m.
+        pairs: robot index pairs, (P, 2).
+        pairwise_clearance: gap between the discs of each pair at the control instants,
+            (m, P), m.
+        extra: what the run was set up with (u_max per robot and its source, a, presets).
+    """
+
+    label: str
+    robots: tuple[LoopResult, ...]
+    radii: np.ndarray
+    pairs: np.ndarray
+    pairwise_clearance: np.ndarray
+    extra: dict = dataclasses.field(default_factory=dict)
+
+    @property
+    def n_robots(self) -> int:
+        """Number of robots N."""
+        return len(self.robots)
+
+    @property
+    def t(self) -> np.ndarray:
+        """Control instants, (m,), s."""
+        return self.robots[0].t
+
+    @property
+    def pose(self) -> np.ndarray:
+        """True poses, (m, N, 3)."""
+        return np.stack([r.pose for r in self.robots], axis=1)
+
+    @property
+    def goals(self) -> np.ndarray:
+        """Goal poses, (N, 3)."""
+        return np.stack([r.goal for r in self.robots])
+
+    def robot(self, i: int) -> LoopResult:
+        """Robot ``i``'s record (a :class:`controllers.NavigationResult`)."""
+        return self.robots[i]
+
+    @property
+    def any_collided(self) -> bool:
+        """Whether any bumper touched anything."""
+        return any(r.collided for r in self.robots)
+
+    @property
+    def min_pairwise_clearance_m(self) -> float | None:
+        """Closest approach of two robot discs over the run, m (None for one robot)."""
+        return float(self.pairwise_clearance.min()) if self.pairwise_clearance.size else None
+
+    def robot_min_clearance(self, i: int) -> float:
+        """Robot ``i``'s closest approach to anything: obstacle, wall or another robot, m."""
+        gaps = [self.robots[i].min_clearance_m]
+        for p, (a, b) in enumerate(self.pairs):
+            if i in (a, b):
+                gaps.append(float(self.pairwise_clearance[:, p].min()))
+        return min(gaps)
+
+    def summary(self) -> dict:
+        """The numbers the CLI prints (SI units), one object per robot under ``robots``."""
+        robots = []
+        for i, r in enumerate(self.robots):
+            s = r.summary()
+            s.pop("label")
+            s["min_clearance_m"] = self.robot_min_clearance(i)
+            robots.append(s)
+        return dict(label=self.label, robots=robots,
+                    min_pairwise_clearance_m=self.min_pairwise_clearance_m,
+                    collided=self.any_collided, duration_s=float(self.t[-1]), **self.extra)
+
+
+def run_team(built: BuiltModel, controller: MultiController, imaps: Sequence[InverseMap], *,
+             world: MultiRobotWorld, starts: np.ndarray, goals: np.ndarray,
+             settings: LoopSettings | None = None, label: str = "team",
+             sensing: Sequence[Sensing] | None = None, nthread: int = 0,
+             progress: Callable[[float], None] | None = None) -> TeamResult:
+    """Run the robots of one scene to their goals under one central law.
+
+    The law is given every robot's pose (as used: true, camera or estimate) each period and is
+    held until it sees them all (a camera's first frames). A robot the stop rule has ended is
+    held still while the others go on; the run ends at t_end or when every robot has stopped.
+
+    Args:
+        built: the team scene (physics.world_scene.build_team_model), N robots.
+        controller: the central law, (1, N, 3) poses -> (1, N, 3) body velocities.
+        imaps: each robot's inverse drive map.
+        world: the shared world (each robot's clearance in its own inflated world, and the
+            robot pairs).
+        starts: start poses, (N, 3).
+        goals: goal poses, (N, 3).
+        settings: timing (default LoopSettings()).
+        label: the run's name.
+        sensing: each robot's pose feedback (default: true poses).
+        nthread: worker threads (0: all cores; one scene is one simulation).
+        progress: called with the share done after each control period.
+
+    Returns:
+        The run.
+    """
+    n = len(built.robots)
+    loop = ClosedLoop([built], imaps, world=list(world.worlds), goal=goals,
+                      settings=settings or LoopSettings(), sensing=sensing, nthread=nthread)
+    now = loop.reset(np.asarray(starts, float))
+    previous = np.full(n, -1)
+    while True:
+        if np.isnan(now.used[:, 0]).any():  # the law waits until it sees every robot
+            u, j = np.zeros((n, 3)), np.full(n, -2)
+        else:
+            u, j = controller.commands(now.used[None], previous[None])
+            u, j = u[0], j[0].astype(int)
+        loop.decide(u, direction=j)
+        previous = np.where(now.ready, j, previous)
+        if loop.done or not now.active.any():
+            break
+        now = loop.advance()
+        if progress is not None:
+            progress(now.period / loop.periods)
+    results = loop.results([f"robot{i}" for i in range(n)])
+    pose = np.stack([r.pose for r in results], axis=1)
+    return TeamResult(label=label, robots=tuple(results), radii=world.radius_array,
+                      pairs=world.pairs, pairwise_clearance=world.pairwise_clearance(pose[..., :2]))
+
+
+def team_presets(scenario: PhysicsMultiScenario) -> list[str]:
+    """Each robot's preset; a robot with a build seed of its own is refused in one line."""
+    for i, r in enumerate(scenario.robots):
+        if r.seed is not None:
+            raise UserError(f"robots[{i}].seed = {r.seed}: the physics runs the shipped presets "
+                            f"only, whose inverse maps are shipped; remove the seed (a seeded "
+                            f"build needs its own calibration, `stickslip study`)")
+    return [r.preset for r in scenario.robots]
+
+
+def run_team_physics(scenario: PhysicsMultiScenario, kind: str = "favoured", *,
+                     t_end: float | None = None, seed: int = 0, nthread: int = 0,
+                     progress: Callable[[float], None] | None = None) -> TeamResult:
+    """Run a ``[[robots]]`` scenario on the physics: one scene, one central law.
+
+    Each robot drives with its preset's shipped inverse map; its u_max is its preset's
+    calibrated constraint (3)-(4) (capped by ``[physics] u_max_cap``), and ``a`` is raised per
+    robot until the sampled loop is monotone at its goal, as for one robot
+    (closed_loop.episodes).
+
+    Raises:
+        UserError: an unknown kind, a seeded robot, or a scene that cannot be built;
+            EGLUnavailableError for a rendered camera without EGL.
+    """
+    if kind not in CONTROLLERS:
+        raise UserError(f"unknown controller {kind!r}; accepted: {', '.join(CONTROLLERS)}")
+    presets = team_presets(scenario)
+    world = scenario.world
+    built = build_team_model(presets, world.worlds[0])
+    views = [built.robot_view(i) for i in range(len(presets))]
+    imaps = [InverseMap.for_model(v) for v in views]
+    limits, sources = [], []
+    for v, p in zip(views, presets, strict=True):
+        u_max, source = physics_u_max(p, scenario, built=v)
+        cap = np.asarray(scenario.physics.u_max_cap, float)
+        if np.any(np.isfinite(cap)):
+            u_max, source = np.minimum(u_max, cap), source + " capped by [physics] u_max_cap"
+        limits.append(u_max)
+        sources.append(source)
+    u_max = np.stack(limits)
+    phys = scenario.physics
+    settings = LoopSettings(control_period=phys.control_period,
+                            t_end=phys.t_end if t_end is None else t_end,
+                            record_every=phys.record_every)
+    nav = scenario.navigation_function()
+    a = np.maximum(scenario.controller.a,
+                   multi_a_for_period(nav, u_max, settings.control_period,
+                                      target=GOAL_DECAY_PER_PERIOD))
+    try:
+        law = dataclasses.replace(scenario.make_multi_controller(kind, nav), u_max=u_max, a=a)
+        if kind == "favoured":
+            law = dataclasses.replace(law, hysteresis=np.maximum(PHYSICS_HYSTERESIS,
+                                                                 law.hysteresis))
+    except ScenarioError as exc:
+        raise UserError(str(exc)) from None
+    cameras = team_cameras(dataclasses.replace(scenario.camera, seed=seed), built,
+                           world.worlds[0])
+    sensing = [sensing_with(scenario, v, c) for v, c in zip(views, cameras, strict=True)]
+    res = run_team(built, law, imaps, world=world, starts=scenario.starts,
+                   goals=scenario.goals, settings=settings, label=kind, sensing=sensing,
+                   nthread=nthread, progress=progress)
+    robots = []
+    for i, r in enumerate(res.robots):
+        tr = r.trajectory
+        meta = dict(tr.meta, world=world_to_meta(world.worlds[i]), goal=r.goal.tolist(),
+                    controller=kind, scenario=scenario.name, u_max=u_max[i].tolist(),
+                    u_max_source=sources[i])
+        robots.append(dataclasses.replace(r, trajectory=dataclasses.replace(tr, meta=meta)))
+    return dataclasses.replace(res, robots=tuple(robots), extra=dict(
+        u_max=u_max.tolist(), u_max_source=sources, presets=presets,
+        a=[float(v) for v in np.atleast_1d(law.a)]))
+
+
+def save_team(result: TeamResult, folder: pathlib.Path, stem: str) -> list[pathlib.Path]:
+    """Write a team run's files, atomically.
+
+    Each robot's physics trajectory is ``{stem}_robot{i}.npz`` (``stickslip render`` takes them
+    all, into one scene) and the control-rate log of every robot is ``{stem}.npz``.
+
+    Returns:
+        The paths: the log first, then the trajectories in robot order.
+    """
+    trajs = [r.trajectory.save(folder / f"{stem}_robot{i}.npz")
+             for i, r in enumerate(result.robots)]
+    stack = {k: np.stack([getattr(r, k) for r in result.robots], axis=1)
+             for k in ("pose", "used", "measured", "u", "direction", "distance", "clearance")}
+    stack["q"] = stack.pop("pose")
+    log = atomic_savez(folder / f"{stem}.npz", dict(
+        t=result.t, **stack, pairwise_clearance=result.pairwise_clearance, pairs=result.pairs,
+        goal=result.goals, radius=result.radii, summary=np.array(json.dumps(result.summary()))))
+    return [log, *trajs]
