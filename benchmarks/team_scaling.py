@@ -3,9 +3,10 @@
 For N = 1, 2, 3 and 5 robots of one scene (physics.world_scene.build_team_model), each driven
 with its own sawtooth, this prints the wall time per simulated second of
 
-* a bare ``mujoco.rollout`` of the scene (controls generated beforehand);
 * the team closed loop (closed_loop.team.run_team: the central whole-space law, the inverse map
   and the waveforms every 10 ms, the scene stepped in C, the records);
+* a bare ``mujoco.rollout`` of the same scene from the same state with the loop's own voltages
+  (recorded from a first run), so both step the same motion;
 
 with the closed loop's ratio to the bare rollout, and the cost per robot against N = 1, from
 which the scaling is read. One scene is one simulation, so it runs on one thread.
@@ -26,7 +27,6 @@ from controllers import Disc, MultiNavigationFunction, MultiRobotWorld, MultiWho
 from stickslip_mj.closed_loop.loop import LoopSettings
 from stickslip_mj.closed_loop.team import run_team
 from stickslip_mj.maps.calibration import InverseMap
-from stickslip_mj.physics.drive import Axis, AxisCommand, Drive
 from stickslip_mj.physics.sim import place, settled_state
 from stickslip_mj.physics.world_scene import build_team_model
 
@@ -60,21 +60,19 @@ def main() -> None:
         world, starts, goals = team_world(n)
         built = build_team_model(["as-built"] * n, world.worlds[0])
         m = built.model
-        steps = int(round(SIM_TIME / m.opt.timestep))
-        ctrl = np.zeros((1, steps, m.nu))
-        for k in range(n):
-            cmd = {Axis.X: AxisCommand.stepping(600.0 + 100 * k, 120.0)}
-            ctrl[0, :, built.address(k).channels] = Drive(
-                built.preset.robot, built.preset.amplifier).generate(cmd, steps, m.opt.timestep)
-        state = place(built, settled_state(built), starts)[None]
-        data = mujoco.MjData(m)
-        bare = best(functools.partial(rollout.rollout, m, data, state, ctrl))
         nav = MultiNavigationFunction(world, goals, k=3.0, heading_lengths=(RADIUS,) * n)
         law = MultiWholeSpaceController(nav, np.array([0.02, 0.02, 1.0]), a=1.0)
         imap = InverseMap.for_model(built.robot_view(0))
         settings = LoopSettings(t_end=SIM_TIME)
-        loop = best(functools.partial(run_team, built, law, [imap] * n, world=world,
-                                      starts=starts, goals=goals, settings=settings, nthread=1))
+        controls: list = []
+        run = functools.partial(run_team, built, law, [imap] * n, world=world, starts=starts,
+                                goals=goals, settings=settings, nthread=1)
+        run(controls_out=controls)
+        ctrl = np.concatenate(controls, axis=1)
+        state = place(built, settled_state(built), starts)[None]
+        data = mujoco.MjData(m)
+        bare = best(functools.partial(rollout.rollout, m, data, state, ctrl))
+        loop = best(run)
         rows.append((n, bare / SIM_TIME, loop / SIM_TIME))
     print(f"one scene, {SIM_TIME} s simulated, timestep {m.opt.timestep * 1e6:g} us, 1 thread")
     print(f"{'N':>3s} | {'bare s/sim s':>12s} | {'loop s/sim s':>12s} | {'loop/bare':>9s} | "

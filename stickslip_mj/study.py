@@ -40,7 +40,7 @@ from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS, DEFAULT_MARGIN, meas
 from stickslip_mj.maps.measure import Timing
 from stickslip_mj.maps.tasks import ModelSpec, cached_model
 from stickslip_mj.physics.model import build_model
-from stickslip_mj.physics.params import Imperfections, Preset, get_preset
+from stickslip_mj.physics.params import robot_preset
 
 if TYPE_CHECKING:
     from stickslip_mj.sweep import Sweeper
@@ -48,12 +48,6 @@ if TYPE_CHECKING:
 DEFAULT_ROBOTS = 16
 BASE_PRESET = "as-built"
 AXES = ("x", "y", "theta")
-
-
-def robot_preset(seed: int) -> Preset:
-    """The as-built robot of build seed ``seed`` (its imperfections drawn from the seed)."""
-    return get_preset(BASE_PRESET).replace(imperfections=Imperfections.draw(int(seed)),
-                                           seed=int(seed))
 
 
 @dataclass(frozen=True)

@@ -98,9 +98,14 @@ def test_controllers_are_built_from_the_shared_settings():
 
 
 def test_per_robot_preset_and_seed_go_to_the_physics(tmp_path):
-    text = WORLD + robots_toml(GOOD[0] + ('preset = "nominal"\nseed = 7\n',), GOOD[1])
+    text = WORLD + robots_toml(GOOD[0] + ('preset = "as-built"\nseed = 7\n',),
+                               GOOD[1] + ('preset = "nominal"\n',))
     scen = load_any_scenario(write(tmp_path, text))
-    assert scen.robots == (RobotPhysics("nominal", 7), RobotPhysics("as-built", None))
+    assert scen.robots == (RobotPhysics("as-built", 7), RobotPhysics("nominal", None))
+    # A build seed draws an as-built robot's imperfections: not the nominal robot's.
+    bad = WORLD + robots_toml(GOOD[0] + ('preset = "nominal"\nseed = 7\n',), GOOD[1])
+    with pytest.raises(ScenarioError, match=r"robots\[0\]\.seed draws an as-built robot"):
+        load_any_scenario(write(tmp_path, bad))
     # The controllers half skips those keys only when told they belong to the caller.
     with pytest.raises(ScenarioError, match=r"unknown key robots\[0\]\.preset"):
         multi_scenario_from_dict(read_toml(tmp_path / "multi.toml"))

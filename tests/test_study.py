@@ -10,8 +10,8 @@ import pytest
 from matplotlib.collections import PathCollection
 
 from stickslip_mj import cli
-from stickslip_mj.physics.params import get_preset
-from stickslip_mj.study import RobotRow, StudyResult, robot_preset, study_settings
+from stickslip_mj.physics.params import get_preset, robot_preset
+from stickslip_mj.study import RobotRow, StudyResult, study_settings
 from stickslip_mj.sweep import ResumeStore
 from stickslip_mj.viz.plots_study import plot_study
 

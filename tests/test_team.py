@@ -151,13 +151,41 @@ def test_swap3_on_the_physics_starts_apart_and_records_every_robot(tmp_path):
         assert json.loads(str(log["summary"]))["collided"] is False
 
 
-def test_team_physics_refuses_seeded_robots(tmp_path):
+def test_a_seeded_robot_is_calibrated_on_its_own_build(tmp_path, monkeypatch):
+    """A robot with a build seed gets maps made on a model of its own build; seed 3 (the shipped
+    as-built robot) and the presets use the shipped maps. (Calibrating takes minutes: faked here
+    by the shipped maps, recording which build each stage was given.)"""
+    from stickslip_mj.closed_loop import team
+    from stickslip_mj.maps.errormap import shipped_constraint
+    from stickslip_mj.physics.params import get_preset, robot_preset
+
     text = scenario_path("swap3").read_text()
-    seeded = text.replace('goal = [0.0, -0.040, 0.0]', 'goal = [0.0, -0.040, 0.0]\nseed = 5', 1)
+    text = text.replace("goal = [0.0, -0.040, 0.0]", "goal = [0.0, -0.040, 0.0]\nseed = 5", 1)
+    text = text.replace("goal = [0.034641, 0.020, 0.0]", "goal = [0.034641, 0.020, 0.0]\nseed = 3")
     path = tmp_path / "seeded.toml"
-    path.write_text(seeded)
-    with pytest.raises(UserError, match=r"robots\[0\]\.seed = 5"):
-        run_team_physics(load_any_scenario(path), "favoured", t_end=0.01)
+    path.write_text(text)
+    scen = load_any_scenario(path)
+    presets = team.team_presets(scen)
+    assert presets == [robot_preset(5), get_preset("as-built"), get_preset("as-built")]
+    given = []
+
+    def fake_calibrate(built, **kw):
+        given.append(("calibrate", built.preset))
+        return team.InverseMap.for_model(build_navigation_model("as-built", WORLD))
+
+    def fake_constraint(built, inverse, **kw):
+        given.append(("constraint", built.preset))
+        return shipped_constraint("as-built")
+
+    monkeypatch.setattr(team, "calibrate", fake_calibrate)
+    monkeypatch.setattr(team, "measure_constraint", fake_constraint)
+    shares = []
+    res = run_team_physics(scen, "favoured", t_end=0.02, progress=shares.append)
+    assert given == [("calibrate", robot_preset(5)), ("constraint", robot_preset(5))]
+    assert res.extra["seeds"] == [5, 3, 3]
+    assert "seed 5, calibrated here" in res.extra["u_max_source"][0]
+    assert res.extra["u_max_source"][1] == "calibration"
+    assert shares == sorted(shares) and shares[-1] == pytest.approx(1.0)
 
 
 def test_one_camera_tells_every_robot_apart(egl):

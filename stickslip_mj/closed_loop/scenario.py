@@ -125,7 +125,9 @@ class RobotPhysics:
     Attributes:
         preset: The robot's preset (one of ``PRESET_NAMES``); the scenario's
             ``physics.preset`` when the table gives none.
-        seed: The robot's build seed (an integer >= 0), or None when the table gives none.
+        seed: The robot's build seed (an integer >= 0; the as-built robot with its
+            imperfections drawn from it, physics.params.robot_preset), or None when the table
+            gives none.
     """
 
     preset: str
@@ -175,6 +177,10 @@ def multi_scenario_from_dict(data: dict[str, Any], *,
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)
                                  or not 0 <= seed < 2**63):
             raise ScenarioError(f"robots[{i}].seed must be an integer >= 0, got {seed!r}")
+        if seed is not None and preset != "as-built":
+            raise ScenarioError(f"robots[{i}].seed draws an as-built robot's imperfections, but "
+                                f"robots[{i}].preset is {preset!r}; give preset = \"as-built\" "
+                                f"or no seed")
         robots.append(RobotPhysics(preset, seed))
     scen = PhysicsMultiScenario(
         **{f.name: getattr(base, f.name) for f in fields(MultiScenario)},

@@ -38,8 +38,11 @@ from stickslip_mj.closed_loop.loop import ClosedLoop, LoopResult, LoopSettings, 
 from stickslip_mj.closed_loop.scenario import PhysicsMultiScenario
 from stickslip_mj.errors import UserError
 from stickslip_mj.files import atomic_savez
-from stickslip_mj.maps.calibration import InverseMap
-from stickslip_mj.physics.model import BuiltModel
+from stickslip_mj.maps.calibration import DEFAULT_GRID, InverseMap, calibrate
+from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS, measure_constraint
+from stickslip_mj.maps.measure import Timing
+from stickslip_mj.physics.model import BuiltModel, build_model
+from stickslip_mj.physics.params import Preset, get_preset, robot_preset
 from stickslip_mj.physics.world_scene import build_team_model
 
 
@@ -127,7 +130,8 @@ def run_team(built: BuiltModel, controller: MultiController, imaps: Sequence[Inv
              world: MultiRobotWorld, starts: np.ndarray, goals: np.ndarray,
              settings: LoopSettings | None = None, label: str = "team",
              sensing: Sequence[Sensing] | None = None, nthread: int = 0,
-             progress: Callable[[float], None] | None = None) -> TeamResult:
+             progress: Callable[[float], None] | None = None,
+             controls_out: list | None = None) -> TeamResult:
     """Run the robots of one scene to their goals under one central law.
 
     The law is given every robot's pose (as used: true, camera or estimate) each period and is
@@ -147,6 +151,8 @@ def run_team(built: BuiltModel, controller: MultiController, imaps: Sequence[Inv
         sensing: each robot's pose feedback (default: true poses).
         nthread: worker threads (0: all cores; one scene is one simulation).
         progress: called with the share done after each control period.
+        controls_out: if a list, every period's channel voltages (1, nstep, nu) are appended
+            to it (for benchmarks that replay them).
 
     Returns:
         The run.
@@ -167,6 +173,8 @@ def run_team(built: BuiltModel, controller: MultiController, imaps: Sequence[Inv
         if loop.done or not now.active.any():
             break
         now = loop.advance()
+        if controls_out is not None:
+            controls_out.append(loop.last_controls)
         if progress is not None:
             progress(now.period / loop.periods)
     results = loop.results([f"robot{i}" for i in range(n)])
@@ -175,14 +183,47 @@ def run_team(built: BuiltModel, controller: MultiController, imaps: Sequence[Inv
                       pairs=world.pairs, pairwise_clearance=world.pairwise_clearance(pose[..., :2]))
 
 
-def team_presets(scenario: PhysicsMultiScenario) -> list[str]:
-    """Each robot's preset; a robot with a build seed of its own is refused in one line."""
-    for i, r in enumerate(scenario.robots):
-        if r.seed is not None:
-            raise UserError(f"robots[{i}].seed = {r.seed}: the physics runs the shipped presets "
-                            f"only, whose inverse maps are shipped; remove the seed (a seeded "
-                            f"build needs its own calibration, `stickslip study`)")
-    return [r.preset for r in scenario.robots]
+# Runs of the calibration (six half-directions at DEFAULT_GRID frequencies, and the zero drive
+# of each axis) and of the constraint (3)-(4) (six half-directions at DEFAULT_AXIS_POINTS
+# speeds), each of maps.measure.Timing().duration.
+MAP_RUNS = (6 * DEFAULT_GRID + 6, 6 * DEFAULT_AXIS_POINTS)
+
+
+def _stages(progress: Callable[[float], None] | None, weights: Sequence[float]
+            ) -> list[Callable[[float], None] | None]:
+    """One progress callback per stage, each taking its stage's share, the weights' share."""
+    if progress is None:
+        return [None] * len(weights)
+    w = np.asarray(weights, float) / float(np.sum(weights))
+    start = np.concatenate([[0.0], np.cumsum(w)])
+    return [(lambda x, a=a, b=b: progress(float(a + x * b))) if b > 0 else None
+            for a, b in zip(start[:-1], w, strict=True)]
+
+
+def team_presets(scenario: PhysicsMultiScenario) -> list[Preset]:
+    """Each robot's preset: its table's preset, or the as-built robot of its build seed."""
+    return [get_preset(r.preset) if r.seed is None else robot_preset(r.seed)
+            for r in scenario.robots]
+
+
+def robot_maps(preset: Preset, view: BuiltModel, scenario: PhysicsMultiScenario, *,
+               nthread: int = 0, progress: Callable[[float], None] | None = None
+               ) -> tuple[InverseMap, np.ndarray, str]:
+    """One robot's inverse map and favoured-law u_max (with where it comes from).
+
+    A shipped preset uses its shipped maps (checked against ``view``); another build (a build
+    seed of its own) is calibrated and its constraint (3)-(4) measured first, on a model of that
+    robot alone, at the shipped maps' settings (as ``stickslip study`` does).
+    """
+    if preset == get_preset(preset.name):
+        u_max, source = physics_u_max(preset.name, scenario, built=view)
+        return InverseMap.for_model(view), u_max, source
+    alone = build_model(preset)
+    stages = _stages(progress, MAP_RUNS)
+    imap = calibrate(alone, nthread=nthread, progress=stages[0])
+    con = measure_constraint(alone, imap, nthread=nthread, progress=stages[1])
+    u_max, source = physics_u_max(preset, scenario, con, built=alone)
+    return imap, u_max, f"{source} (seed {preset.seed}, calibrated here)"
 
 
 def run_team_physics(scenario: PhysicsMultiScenario, kind: str = "favoured", *,
@@ -190,14 +231,14 @@ def run_team_physics(scenario: PhysicsMultiScenario, kind: str = "favoured", *,
                      progress: Callable[[float], None] | None = None) -> TeamResult:
     """Run a ``[[robots]]`` scenario on the physics: one scene, one central law.
 
-    Each robot drives with its preset's shipped inverse map; its u_max is its preset's
-    calibrated constraint (3)-(4) (capped by ``[physics] u_max_cap``), and ``a`` is raised per
-    robot until the sampled loop is monotone at its goal, as for one robot
-    (closed_loop.episodes).
+    Each robot drives with its own inverse map (:func:`robot_maps`: its preset's shipped one,
+    or one calibrated here for a build seed of its own); its u_max is its constraint (3)-(4)
+    (capped by ``[physics] u_max_cap``), and ``a`` is raised per robot until the sampled loop is
+    monotone at its goal, as for one robot (closed_loop.episodes).
 
     Raises:
-        UserError: an unknown kind, a seeded robot, or a scene that cannot be built;
-            EGLUnavailableError for a rendered camera without EGL.
+        UserError: an unknown kind, or a scene that cannot be built; EGLUnavailableError for a
+            rendered camera without EGL.
     """
     if kind not in CONTROLLERS:
         raise UserError(f"unknown controller {kind!r}; accepted: {', '.join(CONTROLLERS)}")
@@ -205,19 +246,24 @@ def run_team_physics(scenario: PhysicsMultiScenario, kind: str = "favoured", *,
     world = scenario.world
     built = build_team_model(presets, world.worlds[0])
     views = [built.robot_view(i) for i in range(len(presets))]
-    imaps = [InverseMap.for_model(v) for v in views]
-    limits, sources = [], []
-    for v, p in zip(views, presets, strict=True):
-        u_max, source = physics_u_max(p, scenario, built=v)
-        cap = np.asarray(scenario.physics.u_max_cap, float)
+    phys = scenario.physics
+    # The progress in simulated seconds of one robot: each seeded build's calibration and
+    # constraint runs, then every robot's episode.
+    t_run = phys.t_end if t_end is None else t_end
+    t_cal = sum(MAP_RUNS) * Timing().duration
+    weights = [t_cal * (p != get_preset(p.name)) for p in presets] + [len(presets) * t_run]
+    stages = _stages(progress, weights)
+    imaps, limits, sources = [], [], []
+    for v, p, stage in zip(views, presets, stages, strict=False):
+        imap, u_max, source = robot_maps(p, v, scenario, nthread=nthread, progress=stage)
+        cap = np.asarray(phys.u_max_cap, float)
         if np.any(np.isfinite(cap)):
             u_max, source = np.minimum(u_max, cap), source + " capped by [physics] u_max_cap"
+        imaps.append(imap)
         limits.append(u_max)
         sources.append(source)
     u_max = np.stack(limits)
-    phys = scenario.physics
-    settings = LoopSettings(control_period=phys.control_period,
-                            t_end=phys.t_end if t_end is None else t_end,
+    settings = LoopSettings(control_period=phys.control_period, t_end=t_run,
                             record_every=phys.record_every)
     nav = scenario.navigation_function()
     a = np.maximum(scenario.controller.a,
@@ -235,7 +281,7 @@ def run_team_physics(scenario: PhysicsMultiScenario, kind: str = "favoured", *,
     sensing = [sensing_with(scenario, v, c) for v, c in zip(views, cameras, strict=True)]
     res = run_team(built, law, imaps, world=world, starts=scenario.starts,
                    goals=scenario.goals, settings=settings, label=kind, sensing=sensing,
-                   nthread=nthread, progress=progress)
+                   nthread=nthread, progress=stages[-1])
     robots = []
     for i, r in enumerate(res.robots):
         tr = r.trajectory
@@ -244,7 +290,8 @@ def run_team_physics(scenario: PhysicsMultiScenario, kind: str = "favoured", *,
                     u_max_source=sources[i])
         robots.append(dataclasses.replace(r, trajectory=dataclasses.replace(tr, meta=meta)))
     return dataclasses.replace(res, robots=tuple(robots), extra=dict(
-        u_max=u_max.tolist(), u_max_source=sources, presets=presets,
+        u_max=u_max.tolist(), u_max_source=sources,
+        presets=[p.name for p in presets], seeds=[p.seed for p in presets],
         a=[float(v) for v in np.atleast_1d(law.a)]))
 
 

@@ -406,6 +406,15 @@ def get_preset(name: str) -> Preset:
     return presets[name]
 
 
+def robot_preset(seed: int) -> Preset:
+    """The as-built robot of build seed ``seed``: its imperfections drawn from the seed.
+
+    Seed 3 is the shipped as-built robot (``get_preset("as-built")``).
+    """
+    return get_preset("as-built").replace(imperfections=Imperfections.draw(int(seed)),
+                                          seed=int(seed))
+
+
 INTEGRATORS = ("implicitfast", "Euler", "implicit", "RK4")
 
 
