@@ -186,8 +186,9 @@ def half_directions(value: object, where: str = "controller.directions") -> Half
         return axes()
     if value == PHYSICS:
         raise ScenarioError(
-            f"{where} = 'physics' needs the favoured set shipped with stickslip_mj's error map, "
-            f"which is not built yet; use 'axes' or a list of 3-vectors")
+            f"{where} = 'physics' needs the favoured set shipped with stickslip_mj's "
+            f"whole-space map, which only stickslip_mj reads; use 'axes' or a list of 3-vectors "
+            f"here")
     if isinstance(value, str) or not isinstance(value, list | tuple):
         raise ScenarioError(f"{where} must be 'axes', 'physics' or a list of 3-vectors, got "
                             f"{value!r:.80}")

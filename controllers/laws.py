@@ -71,6 +71,21 @@ class Shaping(StrEnum):
     """psi = -log(1 - phi): grad phi / (1 - phi), which undoes phi's flatness far from the goal."""
 
 
+class Saturation(StrEnum):
+    """How a law saturates at the drive limits (issue 10's fair comparison gives both laws one).
+
+    Both shapes have the same gain in the linear region near the goal (``u = -u_max g / a``).
+    """
+
+    OWN = "own"
+    """Each law its own: eq. (5)'s ``x / (a + x)`` for the favoured law, the hard clip for the
+    whole-space law (the paper's two laws)."""
+    RATIONAL = "rational"
+    """``x / (a + x)`` for both; the whole-space law scales its vector by ``a / (a + |g~|)``."""
+    CLIP = "clip"
+    """The hard clip for both; the favoured law's speed is ``u_max min(1, |p_k| / a)``."""
+
+
 def body_gradient(
     nav: NavigationFunction, q: np.ndarray, shaping: Shaping | str = Shaping.NONE
 ) -> np.ndarray:
@@ -210,6 +225,7 @@ def half_direction_law(
     lines: np.ndarray,
     hysteresis: float | np.ndarray = 1.0,
     previous: np.ndarray | None = None,
+    clip: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Eq. (5) along a set of half-directions: ``u = -u_k^max p_k / (a_k + |p_k|) n_k``.
 
@@ -229,6 +245,8 @@ def half_direction_law(
         hysteresis: h >= 1, a scalar or one per row ``(n,)``: the previous line's scores are
             multiplied by h before the argmax.
         previous: Indices into the set chosen last time ``(n,)`` (-1: no preference), or None.
+        clip: saturate with the hard clip, ``u = u_k^max min(1, |p_k| / a_k) n_k``
+            (:attr:`Saturation.CLIP`), instead of eq. (5)'s ``x / (a + x)``.
 
     Returns:
         Body velocities ``(n, 3)`` along one direction per row, and the indices k ``(n,)``. Where
@@ -250,8 +268,11 @@ def half_direction_law(
     k = np.argmax(np.where(p < 0, score, -np.inf), axis=1)
     rows = np.arange(n)
     pk = p[rows, k]
-    s = -np.broadcast_to(u_max, p.shape)[rows, k] * pk / (
-        np.broadcast_to(a_vec, p.shape)[rows, k] + np.abs(pk))
+    ak = np.broadcast_to(a_vec, p.shape)[rows, k]
+    if clip:
+        s = -np.broadcast_to(u_max, p.shape)[rows, k] * np.maximum(pk / ak, -1.0)
+    else:
+        s = -np.broadcast_to(u_max, p.shape)[rows, k] * pk / (ak + np.abs(pk))
     nk = normals[k]
     u = np.where(nk == 0, 0.0, s[:, None] * nk)
     return u, k
@@ -296,18 +317,26 @@ def favoured_law(
     return u, _AXIS_LINES[k]
 
 
-def whole_space_law(g: np.ndarray, gain: np.ndarray, u_max: np.ndarray) -> np.ndarray:
+def whole_space_law(g: np.ndarray, gain: np.ndarray, u_max: np.ndarray, *,
+                    rational: tuple[float, np.ndarray] | None = None) -> np.ndarray:
     """The baseline ``u = -G g``, each row scaled down uniformly to the limits.
 
     Args:
         g: Body-frame gradients ``(n, 3)``.
         gain: ``G``, ``(3,)`` or ``(n, 3)`` (m^2/s, m^2/s, rad^2/s).
         u_max: Drive limits ``(3,)`` or ``(n, 3)`` (m/s, m/s, rad/s).
+        rational: ``(a, scale)`` for :attr:`Saturation.RATIONAL`: ``u = -G g a / (a + |g~|)``
+            with ``g~ = g / scale`` (1/m), eq. (5)'s shape on the whole vector; None: the hard
+            clip alone.
 
     Returns:
         Body velocities ``(n, 3)``, each row multiplied by ``min(1, min_i u_i^max / |u_i|)``.
     """
     u = -gain * g
+    if rational is not None:
+        a, scale = rational
+        norm = np.linalg.norm(g / scale, axis=1)
+        u = u * (a / (a + norm))[:, None]
     over = np.max(np.abs(u) / u_max, axis=1)  # > 1 where a limit is exceeded
     u /= np.maximum(1.0, over)[:, None]
     return u
@@ -345,6 +374,8 @@ class FavouredController:
         directions: The favoured set: ``"axes"`` (eq. (5)), a :class:`HalfDirections`, or a
             list of 3-vectors. Direction codes (:meth:`commands`) are 0 x, 1 y, 2 theta for
             "axes" and the index k into the set otherwise.
+        saturation: :attr:`Saturation.CLIP` for the hard clip; otherwise eq. (5)'s
+            ``x / (a + x)`` (its own, ``OWN``, and ``RATIONAL``).
     """
 
     nav: NavigationFunction
@@ -354,12 +385,14 @@ class FavouredController:
     shaping: Shaping = Shaping.NONE
     hysteresis: float = 1.0
     directions: HalfDirections | str | list = "axes"
+    saturation: Saturation = Saturation.OWN
     table: DirectionTable = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "u_max", _check_limits(self.u_max, self.a))
         object.__setattr__(self, "argmax", Argmax(self.argmax))
         object.__setattr__(self, "shaping", Shaping(self.shaping))
+        object.__setattr__(self, "saturation", Saturation(self.saturation))
         check_hysteresis(self.hysteresis)
         object.__setattr__(self, "directions", half_directions(self.directions))
         object.__setattr__(self, "table", direction_table(
@@ -392,7 +425,8 @@ class FavouredController:
         t, d = self.table, self.directions
         u, k = half_direction_law(
             g, t.normals, t.u_max, t.a, t.weight, lines=d.lines, hysteresis=self.hysteresis,
-            previous=None if previous is None else d.indices(previous))
+            previous=None if previous is None else d.indices(previous),
+            clip=self.saturation is Saturation.CLIP)
         return u, d.codes(k)
 
     def __call__(self, q: np.ndarray) -> Command:
@@ -415,16 +449,20 @@ class WholeSpaceController:
         u_max: Drive limits ``(3,)`` (m/s, m/s, rad/s).
         a: Gain constant in 1/m (> 0).
         shaping: Potential descended (phi, or -log(1 - phi)).
+        saturation: :attr:`Saturation.RATIONAL` for eq. (5)'s shape on the whole vector;
+            otherwise the hard clip alone (its own, ``OWN``, and ``CLIP``).
     """
 
     nav: NavigationFunction
     u_max: np.ndarray
     a: float = 1.0
     shaping: Shaping = Shaping.NONE
+    saturation: Saturation = Saturation.OWN
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "u_max", _check_limits(self.u_max, self.a))
         object.__setattr__(self, "shaping", Shaping(self.shaping))
+        object.__setattr__(self, "saturation", Saturation(self.saturation))
 
     @property
     def gain(self) -> np.ndarray:
@@ -442,7 +480,10 @@ class WholeSpaceController:
         ``previous`` is accepted for the :class:`Controller` interface and not used.
         """
         q = np.atleast_2d(np.asarray(q, dtype=float))
-        u = whole_space_law(body_gradient(self.nav, q, self.shaping), self.gain, self.u_max)
+        rational = ((self.a, _axis_scale(self.nav, Argmax.RATE))
+                    if self.saturation is Saturation.RATIONAL else None)
+        u = whole_space_law(body_gradient(self.nav, q, self.shaping), self.gain, self.u_max,
+                            rational=rational)
         return u, np.full(len(q), -1)
 
     def __call__(self, q: np.ndarray) -> Command:

@@ -10,10 +10,10 @@ from typing import Any
 
 import numpy as np
 
-from controllers.directions import PHYSICS, HalfDirections, half_directions
+from controllers.directions import PHYSICS, HalfDirections, axes, half_directions
 from controllers.errors import ScenarioError
 from controllers.kinematic import step_count
-from controllers.laws import Argmax, FavouredController, Shaping, WholeSpaceController
+from controllers.laws import Argmax, FavouredController, Saturation, Shaping, WholeSpaceController
 from controllers.multi import MultiNavigationFunction
 from controllers.multi_laws import MultiFavouredController, MultiWholeSpaceController
 from controllers.multi_world import MultiRobotWorld
@@ -47,7 +47,9 @@ class ControllerSettings:
 
     ``directions``: the favoured law's half-directions, ``"axes"`` (eq. (5)), ``"physics"``
     (the set shipped with the physics map, given by the caller) or a tuple of 3-vectors of the
-    scaled body velocity space (:class:`~controllers.HalfDirections`).
+    scaled body velocity space (:class:`~controllers.HalfDirections`). ``saturation``: how both
+    laws saturate, ``"own"`` (each its own, the paper's), ``"rational"`` or ``"clip"``
+    (:class:`~controllers.Saturation`).
     """
 
     u_max: tuple[float, float, float] = (1e-2, 1e-2, 0.5)
@@ -57,6 +59,7 @@ class ControllerSettings:
     dt: float = 0.01
     directions: str | tuple[tuple[float, float, float], ...] = field(
         default="axes", metadata={"parse": lambda val, where: directions_setting(val, where)})
+    saturation: str = "own"
 
 
 @dataclass(frozen=True)
@@ -125,10 +128,12 @@ class Scenario:
             return FavouredController(
                 nav, np.asarray(c.u_max), c.a, Argmax(c.argmax), Shaping(c.shaping),
                 directions=half_directions(
-                    list(dirs) if isinstance(dirs, tuple) else dirs, "controller.directions")
+                    list(dirs) if isinstance(dirs, tuple) else dirs, "controller.directions"),
+                saturation=Saturation(c.saturation),
             )
         if kind == "whole-space":
-            return WholeSpaceController(nav, np.asarray(c.u_max), c.a, Shaping(c.shaping))
+            return WholeSpaceController(nav, np.asarray(c.u_max), c.a, Shaping(c.shaping),
+                                        Saturation(c.saturation))
         raise ScenarioError(f"controller must be one of {', '.join(CONTROLLERS)}, got {kind!r}")
 
     def error_model(self) -> PaperError:
@@ -357,10 +362,12 @@ def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
         name=name,
     )
     _check_settings(scen, world.free_radius)
-    # Build the objects once so every setting is checked here, at the boundary.
+    # Build the objects once so every setting is checked here, at the boundary. The physics'
+    # favoured set is not known here (stickslip_mj resolves and checks it); the axes stand in.
     nav = scen.navigation_function()
+    stand_in = axes() if scen.controller.directions == PHYSICS else None
     for kind in CONTROLLERS:
-        scen.make_controller(kind, nav)
+        scen.make_controller(kind, nav, physics_directions=stand_in)
     scen.error_model()
     return scen
 
@@ -422,6 +429,9 @@ def multi_scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
     if scen.controller.directions != "axes":
         raise ScenarioError("controller.directions must be \"axes\" with several robots (the "
                             "central law moves each robot along its body axes, eq. (5))")
+    if scen.controller.saturation != "own":
+        raise ScenarioError("controller.saturation must be \"own\" with several robots (the "
+                            "central laws saturate as the paper's)")
     # Build the objects once so every setting is checked here, at the boundary.
     nav = scen.navigation_function()
     for kind in CONTROLLERS:
@@ -480,6 +490,11 @@ def _check_settings(scen: Scenario | MultiScenario, free_radius: float) -> None:
     if scen.controller.shaping not in {m.value for m in Shaping}:
         raise ScenarioError(
             f"controller.shaping must be 'none' or 'log', got {scen.controller.shaping!r}"
+        )
+    if scen.controller.saturation not in {m.value for m in Saturation}:
+        raise ScenarioError(
+            f"controller.saturation must be one of {', '.join(m.value for m in Saturation)}, "
+            f"got {scen.controller.saturation!r}"
         )
     if scen.error.spread not in {m.value for m in Spread}:
         raise ScenarioError(f"error.spread must be 'std' or 'variance', got {scen.error.spread!r}")

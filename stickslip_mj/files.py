@@ -194,14 +194,16 @@ def read_npz(path: str | os.PathLike, *, what: str, format: str, version: int,
     return NpzData(path, header, entries)
 
 
-_SHIPPED = {"map": "map_{preset}.npz", "errormap": "errormap_{preset}_{plane}.npz"}
+_SHIPPED = {"map": "map_{preset}.npz", "errormap": "errormap_{preset}_{plane}.npz",
+            "whole": "whole_{preset}.npz"}
 
 
 def shipped(kind: str, preset: str, plane: str | None = None) -> pathlib.Path:
     """Where a shipped data file lives, in ``stickslip_mj.resources.DATA_DIR`` (it may not exist).
 
     Args:
-        kind: ``"map"`` (the inverse map of a preset) or ``"errormap"`` (an error map).
+        kind: ``"map"`` (the inverse map of a preset), ``"errormap"`` (an error map) or
+            ``"whole"`` (the whole-space measurement, maps.whole_space).
         preset: the preset's name.
         plane: the error map's plane (``"xy"``, ``"x-theta"``, ``"y-theta"``); only for
             ``"errormap"``.
@@ -214,8 +216,9 @@ def shipped(kind: str, preset: str, plane: str | None = None) -> pathlib.Path:
     """
     if kind not in _SHIPPED:
         raise ValueError(f"unknown shipped kind {kind!r}; known: {', '.join(_SHIPPED)}")
-    if (plane is None) != (kind == "map"):
-        raise ValueError(f"a shipped {kind} {'takes no' if kind == 'map' else 'needs a'} plane")
+    if (plane is None) == (kind == "errormap"):
+        need = "needs a" if kind == "errormap" else "takes no"
+        raise ValueError(f"a shipped {kind} {need} plane")
     return DATA_DIR / _SHIPPED[kind].format(preset=preset, plane=plane)
 
 

@@ -222,7 +222,11 @@ def test_scenario_directions():
     cube = [list(v) for v in cube_directions().vectors * 2.0]  # normalised by the law
     ctrl = scenario_from_dict(scenario_data(cube)).make_controller("favoured")
     np.testing.assert_allclose(ctrl.directions.vectors, cube_directions().vectors, atol=1e-15)
-    for bad, msg in [("physics", "not built yet"), ("diagonals", "must be 'axes'"),
+    # "physics" loads (the axes stand in for the check), but the set itself must come from
+    # the caller: controllers alone cannot make the law.
+    with pytest.raises(ScenarioError, match="which only stickslip_mj reads"):
+        scenario_from_dict(scenario_data("physics")).make_controller("favoured")
+    for bad, msg in [("diagonals", "must be 'axes'"),
                      ([[1, 0, 0], [0, 1, 0], [0, 0, 1]], "positively span"),
                      ([[1, 0, 0], [0, 1, float("inf")]], r"directions\[1\] must be 3 finite"),
                      ([[1, 0, 0], [0, True, 0]], r"directions\[1\]"), (1.0, "list of 3-vectors")]:

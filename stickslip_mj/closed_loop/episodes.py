@@ -15,12 +15,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers import CONTROLLERS, Controller, ScenarioError, SphereWorld, a_for_period
+from controllers.directions import PHYSICS
 from stickslip_mj.closed_loop.loop import LoopResult, LoopSettings, Sensing, run_closed_loop
-from stickslip_mj.closed_loop.scenario import PhysicsScenario
+from stickslip_mj.closed_loop.scenario import LEARNED, PhysicsScenario
 from stickslip_mj.errors import UserError
 from stickslip_mj.files import atomic_savez
 from stickslip_mj.maps.calibration import InverseMap
 from stickslip_mj.maps.errormap import Constraint, shipped_constraint
+from stickslip_mj.maps.whole_space import shipped_favoured_set
 from stickslip_mj.physics.model import BuiltModel
 from stickslip_mj.physics.params import GRAVITY, Preset
 from stickslip_mj.physics.world_scene import build_navigation_model
@@ -90,20 +92,26 @@ def setup_for(scenario: PhysicsScenario, *, preset: str | Preset | None = None,
 
 
 def make_controllers(scenario: PhysicsScenario, kinds: Sequence[str], u_max: np.ndarray,
-                     control_period: float = LoopSettings().control_period
-                     ) -> list[Controller]:
+                     control_period: float = LoopSettings().control_period, *,
+                     built: BuiltModel | None = None) -> list[Controller]:
     """The scenario's controllers set up for the physics.
 
     With the physics u_max, an ``a`` that keeps the sampled loop monotone at the goal
-    (GOAL_DECAY_PER_PERIOD), and the favoured law's hysteresis.
+    (GOAL_DECAY_PER_PERIOD), and the favoured law's hysteresis. ``directions = "physics"`` is
+    the favoured set of ``built``'s shipped whole-space map (maps.whole_space).
     """
     nav = scenario.navigation_function()
     u_max = np.asarray(u_max, float)
     a = max(scenario.controller.a,
             a_for_period(nav, u_max, control_period, target=GOAL_DECAY_PER_PERIOD))
+    physics_set = None
+    if scenario.controller.directions == PHYSICS and "favoured" in kinds:
+        if built is None:
+            raise UserError("directions = 'physics' needs the model its favoured set is of")
+        physics_set = shipped_favoured_set(built).half_directions()
     out = []
     for kind in kinds:
-        c = scenario.make_controller(kind, nav)
+        c = scenario.make_controller(kind, nav, physics_directions=physics_set)
         c = dataclasses.replace(c, u_max=u_max, a=a)
         if kind == "favoured":
             c = dataclasses.replace(c, hysteresis=max(PHYSICS_HYSTERESIS,
@@ -149,6 +157,28 @@ def sensing_with(scenario: PhysicsScenario, built: BuiltModel, camera) -> Sensin
                                               robot.leg_radius)
         stop = est_cfg.stop_distance
     return Sensing(camera=camera, estimator=estimator, stop_distance=stop)
+
+
+def drive_map(kind: str, scenario: PhysicsScenario, built: BuiltModel, inverse: InverseMap):
+    """What turns a law's requests into axis commands on the physics (``.commands(u)``).
+
+    The favoured law on the physics' own set (``directions = "physics"``) drives with the
+    strategy its set was measured with; otherwise ``[physics] drive``: ``superpose`` (the
+    inverse map itself), ``budget`` or ``vector`` (maps.strategies), or ``learned`` (the
+    whole-space map, maps.whole_space.WholeSpaceMap).
+    """
+    from stickslip_mj.maps.strategies import planner
+    from stickslip_mj.maps.whole_space import WholeSpaceData, WholeSpaceMap
+
+    robot = built.preset.robot
+    if kind == "favoured" and scenario.controller.directions == PHYSICS:
+        return planner(inverse, robot, WholeSpaceData.for_model(built).drive)
+    drive = scenario.physics.drive
+    if drive == "superpose":
+        return inverse
+    if drive == LEARNED:
+        return WholeSpaceMap(WholeSpaceData.for_model(built), inverse, built)
+    return planner(inverse, robot, drive)
 
 
 @dataclass(frozen=True)
@@ -210,11 +240,13 @@ def run_physics(scenario: PhysicsScenario, kinds: Sequence[str] = CONTROLLERS, *
                           inverse=inverse, constraint=constraint)
     built, setup, imap = parts.built, parts.setup, parts.inverse
     try:
-        ctrls = make_controllers(scenario, kinds, setup.u_max, setup.settings.control_period)
+        ctrls = make_controllers(scenario, kinds, setup.u_max, setup.settings.control_period,
+                                 built=built)
     except ScenarioError as exc:
         raise UserError(str(exc)) from None
     sensing = [make_sensing(scenario, built, seed) for _ in kinds]
-    results = run_closed_loop([built] * len(kinds), ctrls, [imap] * len(kinds),
+    maps = [drive_map(k, scenario, built, imap) for k in kinds]
+    results = run_closed_loop([built] * len(kinds), ctrls, maps,
                               world=scenario.world, start=scenario.start, goal=scenario.goal,
                               settings=setup.settings, labels=list(kinds), sensing=sensing,
                               nthread=nthread, progress=progress)

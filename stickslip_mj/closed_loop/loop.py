@@ -122,6 +122,17 @@ class LoopResult:
         """
         return path_jerkiness(self.pose[:, :2])
 
+    def _period_errors(self, heading_length: float) -> tuple[np.ndarray, np.ndarray]:
+        """|performed - requested| and |requested| per control period, weighted, (m-1,) each."""
+        if len(self.t) < 2:
+            return np.zeros(0), np.zeros(0)
+        period = float(self.t[1] - self.t[0])
+        body = to_body(np.diff(self.pose, axis=0), self.pose[:-1, 2])
+        req = self.u[:-1] * period
+        w = np.array([1.0, 1.0, heading_length])
+        return (np.linalg.norm((body - req) * w, axis=1),
+                np.linalg.norm(req * w, axis=1))
+
     def velocity_error_share(self, heading_length: float = 0.01) -> float:
         """Share of the motion that went where the controller did not ask, 1.
 
@@ -131,18 +142,34 @@ class LoopResult:
         radians as foot arcs. Returns RMS|performed - requested| / RMS|requested| over the
         periods with a non-zero request: the roughness the velocity errors give the path.
         """
-        if len(self.t) < 2:
-            return 0.0
-        period = float(self.t[1] - self.t[0])
-        body = to_body(np.diff(self.pose, axis=0), self.pose[:-1, 2])
-        req = self.u[:-1] * period
-        w = np.array([1.0, 1.0, heading_length])
-        err = np.linalg.norm((body - req) * w, axis=1)
-        size = np.linalg.norm(req * w, axis=1)
+        err, size = self._period_errors(heading_length)
         keep = size > 0
         if not keep.any():
             return 0.0
         return float(np.sqrt(np.mean(err[keep] ** 2)) / np.sqrt(np.mean(size[keep] ** 2)))
+
+    def velocity_error_split(self, heading_length: float = 0.01, after: int = 2
+                             ) -> tuple[float | None, float | None]:
+        """:meth:`velocity_error_share` after each change of direction, and over the rest.
+
+        The first share is over the ``after`` periods that follow each change of the favoured
+        direction, the second over all other periods (None where a part has no periods). After
+        an axis change the body needs about 19 ms (mu g) to reach speed, two 10 ms periods:
+        those periods carry the start-up transient the steady-state (3)-(4) does not cover. A
+        law without discrete directions (whole-space, code -1) has none.
+        """
+        err, size = self._period_errors(heading_length)
+        d = self.direction[:-1]
+        change = np.zeros(len(d), bool)
+        switched = np.flatnonzero((d[1:] != d[:-1]) & (d[1:] >= 0) & (d[:-1] >= -1)) + 1
+        for k in range(after):
+            change[np.clip(switched + k, 0, len(d) - 1)] = True
+        out = []
+        for part in (change, ~change):
+            keep = part & (size > 0)
+            out.append(float(np.sqrt(np.mean(err[keep] ** 2)) / np.sqrt(np.mean(size[keep] ** 2)))
+                       if keep.any() else None)
+        return out[0], out[1]
 
     def feedback_errors(self) -> dict:
         """Feedback accuracy against the true pose (empty without a camera).
@@ -170,7 +197,10 @@ class LoopResult:
             min_clearance_m=self.min_clearance_m, time_to_100um_s=self.time_to_100um_s,
             collided=self.collided, fluctuation_m=self.fluctuation_m(),
             jerkiness_rad_per_m=self.jerkiness(),
-            velocity_error_share=self.velocity_error_share(), stopped_at_s=self.stopped_at,
+            velocity_error_share=self.velocity_error_share(),
+            velocity_error_share_after_switch=self.velocity_error_split()[0],
+            velocity_error_share_steady=self.velocity_error_split()[1],
+            stopped_at_s=self.stopped_at,
             duration_s=float(self.t[-1]), **self.feedback_errors(), **self.extra)
 
 

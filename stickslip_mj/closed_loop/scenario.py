@@ -19,6 +19,7 @@ from controllers import MultiScenario, Scenario, ScenarioError, is_multi
 from controllers import multi_scenario_from_dict as controllers_multi_scenario
 from controllers import scenario_from_dict as controllers_scenario
 from controllers.scenario import read_toml, settings, table
+from stickslip_mj.maps.strategies import DRIVES
 from stickslip_mj.physics.params import PRESET_NAMES, get_preset
 from stickslip_mj.viz.render import MAX_SIZE
 
@@ -36,6 +37,9 @@ class PhysicsSettings:
         u_max_cap: m/s, m/s, rad/s; the favoured law's u_max is the calibration's (constraint
             (3)-(4)) capped by these, for the "other constraints" of the paper's Section II-B
             (sensing rate, power). Default: no cap.
+        drive: how requests become axis commands (closed_loop.episodes.drive_map): a drive
+            strategy of maps.strategies ("superpose", "budget", "vector") through the per-axis
+            inverse map, or "learned", the whole-space map (maps.whole_space).
     """
 
     control_period: float = 0.01
@@ -44,7 +48,12 @@ class PhysicsSettings:
     record_every: int = 50
     stop_distance: float = 0.0
     u_max_cap: tuple[float, float, float] = (math.inf, math.inf, math.inf)
+    drive: str = "superpose"
 
+
+LEARNED = "learned"
+"""``[physics] drive`` of the learned whole-space map."""
+PHYSICS_DRIVES = (*DRIVES, LEARNED)
 
 CAMERA_KINDS = ("none", "analytic", "rendered")
 ESTIMATOR_KINDS = ("none", "kalman")
@@ -295,6 +304,9 @@ def _check_ranges(scen: PhysicsScenario | PhysicsMultiScenario) -> None:
     for where, val in (("camera.width", c.width), ("camera.height", c.height)):
         if val > MAX_SIZE:
             raise ScenarioError(f"{where} must be at most {MAX_SIZE} px, got {val}")
+    if p.drive not in PHYSICS_DRIVES:
+        raise ScenarioError(f"physics.drive must be one of {', '.join(PHYSICS_DRIVES)}, got "
+                            f"{p.drive!r}")
     if c.kind not in CAMERA_KINDS:
         raise ScenarioError(f"camera.kind must be one of {', '.join(CAMERA_KINDS)}, got {c.kind!r}")
     if e.kind not in ESTIMATOR_KINDS:

@@ -18,6 +18,7 @@ from controllers import (
     simulate,
     simulate_multi,
 )
+from controllers.directions import PHYSICS
 from stickslip_mj.closed_loop.scenario import load_any_scenario
 from stickslip_mj.commands import _args
 from stickslip_mj.errors import UserError
@@ -28,12 +29,22 @@ DEFAULT_OUT = Path("stickslip-out") / "navigate"
 
 
 def _run_kinematic(scenario: Scenario, controller: str, seed: int) -> KinematicResult:
-    """The paper's kinematic simulation (models 1 and 2) with the Section IV error model."""
+    """The paper's kinematic simulation (models 1 and 2) with the Section IV error model.
+
+    ``directions = "physics"`` is the favoured set of the scenario's physics preset's shipped
+    whole-space map (stickslip_mj.maps.whole_space).
+    """
     nav = scenario.navigation_function()
+    physics_set = None
+    if controller == "favoured" and scenario.controller.directions == PHYSICS:
+        from stickslip_mj.maps.whole_space import shipped_favoured_set
+        from stickslip_mj.physics.model import build_model
+
+        physics_set = shipped_favoured_set(build_model(scenario.physics.preset)).half_directions()
     return simulate(
         scenario.world,
         nav,
-        scenario.make_controller(controller, nav),
+        scenario.make_controller(controller, nav, physics_directions=physics_set),
         scenario.error_model(),
         q0=scenario.start,
         dt=scenario.controller.dt,

@@ -14,6 +14,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from stickslip_mj.maps.errormap import ErrorMapResult
+from stickslip_mj.maps.whole_space import PATTERNS, SHARES, FavouredSet
 from stickslip_mj.physics.drive import AXIS_ORDER, Axis
 from stickslip_mj.viz import plots
 
@@ -135,3 +136,33 @@ def plot_strategies(rows: Sequence[Sequence[ErrorMapResult]], *, fig: Figure | N
             cs_row.append(out["contour"])
         contours.append(cs_row)
     return dict(fig=fig, axes=axes, contours=contours)
+
+
+def _pattern_label(p: np.ndarray) -> str:
+    names = ("x", "y", "th")
+    return " ".join(("+" if v > 0 else "-") + n for v, n in zip(p, names, strict=True) if v)
+
+
+def plot_favoured_set(fs: FavouredSet, *, ax: Axes | None = None) -> dict:
+    """c_k of the 26 directions at each share of the box corner, the favoured ones marked.
+
+    A cell is the direction's (1 + margin) running-maximum error ratio at that share; the first
+    share at or above the threshold shows at the colour scale's top, the shares past it blank
+    (not favoured there). The directions are
+    labelled by their signs (``+x -th``: u_x > 0, u_theta < 0).
+
+    Returns:
+        ``{"image": AxesImage, "colorbar": Colorbar}``.
+    """
+    ax = _axes(ax)
+    data = np.ma.masked_invalid(fs.all_c.T)
+    im = ax.imshow(data, aspect="auto", cmap="viridis", vmin=0.0, vmax=fs.threshold,
+                   origin="lower")
+    ax.set_yticks(range(len(SHARES)), [f"{s:g}" for s in SHARES])
+    ax.set_xticks(range(len(PATTERNS)), [_pattern_label(p) for p in PATTERNS], rotation=90,
+                  fontsize="small")
+    ax.set_ylabel("share of the box corner")
+    ax.set_title(f"c_k along the 26 directions (favoured below {fs.threshold:g}; "
+                 f"{len(fs.vectors)} favoured, kappa {fs.kappa:.3f})")
+    cb = ax.figure.colorbar(im, ax=ax, label="c_k")
+    return {"image": im, "colorbar": cb}
