@@ -19,6 +19,7 @@ from stickslip_mj.fields import Array, Num, Schema
 from stickslip_mj.files import NpzData, atomic_savez, read_npz, shipped, write_npz
 from stickslip_mj.maps.calibration import InverseMap
 from stickslip_mj.maps.errormap import ErrorMapResult
+from stickslip_mj.maps.whole_space import WholeSpaceData
 from stickslip_mj.physics.drive import Axis, AxisCommand
 from stickslip_mj.physics.sim import run_open_loop
 from stickslip_mj.physics.trajectory import Trajectory
@@ -61,6 +62,9 @@ KINDS = {
                       lambda nominal, folder: shipped("errormap", "as-built", "x-theta"),
                       lambda p, built: ErrorMapResult.load(p, built=built),
                       ("grid_a", "grid_b")),
+    "whole-space map": Kind("whole-space map", "whole-space map",
+                            lambda nominal, folder: shipped("whole", "as-built"),
+                            lambda p, built: WholeSpaceData.load(p, built=built), ()),
 }
 
 
@@ -479,7 +483,9 @@ def test_schema_dimensions_and_messages(tmp_path):
 def test_shipped_lookup():
     assert shipped("map", "nominal").name == "map_nominal.npz"
     assert shipped("errormap", "as-built", "xy").name == "errormap_as-built_xy.npz"
-    assert shipped("map", "nominal").is_file()
-    for args in (("maps", "nominal"), ("map", "nominal", "xy"), ("errormap", "nominal")):
+    assert shipped("whole", "as-built").name == "whole_as-built.npz"
+    assert shipped("map", "nominal").is_file() and shipped("whole", "nominal").is_file()
+    for args in (("maps", "nominal"), ("map", "nominal", "xy"), ("errormap", "nominal"),
+                 ("whole", "nominal", "xy")):
         with pytest.raises(ValueError):
             shipped(*args)

@@ -1,16 +1,20 @@
-"""``stickslip calibrate``: measure the six half-directions and write the inverse drive map."""
+"""``stickslip calibrate``: the inverse drive map (six half-directions) or the whole-space map."""
 
 from __future__ import annotations
 
 import argparse
 
 from stickslip_mj.commands import _args, _sweep
-from stickslip_mj.maps.calibration import DEFAULT_GRID, HALF_DIRECTIONS, calibrate
+from stickslip_mj.maps.calibration import DEFAULT_GRID, HALF_DIRECTIONS, InverseMap, calibrate
+from stickslip_mj.maps.strategies import DRIVES
 from stickslip_mj.maps.tasks import swept_measure
+from stickslip_mj.maps.whole_space import DEFAULT_DRIVE as WHOLE_DRIVE
 from stickslip_mj.outputs import json_text, writing
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.params import DEFAULT_PRESET, PRESET_NAMES
 from stickslip_mj.progress import Progress
+
+SPACES = ("axes", "whole")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -20,9 +24,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "a grid of sawtooth frequencies (rated amplitude) and in "
                                    "scanning mode, and write the inverse map (.npz).")
     p.add_argument("--preset", default=DEFAULT_PRESET, choices=PRESET_NAMES)
+    p.add_argument("--space", default="axes", choices=SPACES,
+                   help="axes: the per-axis inverse map (default); whole: the whole-space map "
+                        "over the 26 directions through --drive, on the preset's shipped "
+                        "inverse map (its favoured set and learned map, maps.whole_space)")
+    p.add_argument("--drive", default=WHOLE_DRIVE, choices=DRIVES,
+                   help=f"--space whole: the drive strategy (default {WHOLE_DRIVE})")
     p.add_argument("--out", metavar="FILE.npz",
-                   help="where to write the map (default map_<preset>.npz here; the shipped "
-                        "maps are stickslip_mj/data/map_<preset>.npz)")
+                   help="where to write the map (default map_<preset>.npz or "
+                        "whole_<preset>.npz here; the shipped maps are in stickslip_mj/data/)")
     p.add_argument("--grid", type=int, default=DEFAULT_GRID, metavar="N",
                    help=f"frequencies per half-direction (default {DEFAULT_GRID})")
     p.add_argument("--nthread", type=int, default=0, help="worker threads (0: all cores)")
@@ -33,6 +43,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Calibrate and write the map; every argument is checked before it runs."""
+    if args.space == "whole":
+        return _run_whole(args)
     _args.integer("--grid", args.grid, low=2, high=_args.MAX_CALIBRATION_GRID)
     _args.threads("--nthread", args.nthread)
     out = args.out if args.out is not None else f"map_{args.preset}.npz"
@@ -66,4 +78,42 @@ def run(args: argparse.Namespace) -> int:
                   f"{r * scale:9.2e}")
         print(f"  {axis.value}{'+' if sign > 0 else '-':<6} scanning gain {hm.scan_gain:.4g} "
               f"{'rad' if axis.value == 'theta' else 'm'}/V")
+    return 0
+
+
+def _run_whole(args: argparse.Namespace) -> int:
+    """``--space whole``: measure the whole space, write whole.npz, print the favoured set."""
+    from stickslip_mj.maps.whole_space import favoured_set, measure_whole_space
+
+    _args.threads("--nthread", args.nthread)
+    out = args.out if args.out is not None else f"whole_{args.preset}.npz"
+    _args.output_file("--out", out, suffix=".npz")
+    sched = _sweep.scheduler(args)
+    built = build_model(args.preset)
+    inverse = InverseMap.for_model(built)
+    with _sweep.sweeper(sched) as sweeper, \
+            Progress(f"whole space {args.preset}", enabled=not args.json) as progress:
+        measurer = swept_measure(sweeper, resume=_sweep.resume_dir(args),
+                                 settings=dict(preset=args.preset, space="whole",
+                                               drive=args.drive))
+        data = measure_whole_space(built, inverse, drive=args.drive, nthread=args.nthread,
+                                   progress=progress, measurer=measurer)
+    fs = favoured_set(data)
+    summary = dict(map=out, provenance=data.provenance, drive=data.drive,
+                   requests=len(data.requested), favoured=len(fs.vectors), kappa=fs.kappa,
+                   threshold=fs.threshold,
+                   directions=[dict(pattern=p.tolist(), speed_m_per_s=float(v), c=float(c))
+                               for p, v, c in zip(fs.patterns, fs.speeds, fs.c, strict=True)])
+    text = json_text(summary)
+    with writing(out):
+        data.save(out)
+    if args.json:
+        print(text)
+        return 0
+    print(f"preset {args.preset}: whole-space map ({len(data.requested)} requests, drive "
+          f"{data.drive}) written to {out}")
+    print(f"  favoured: {len(fs.vectors)} of 26 directions below c = {fs.threshold:g}, "
+          f"kappa {fs.kappa:.3f}")
+    for p, v, c in zip(fs.patterns, fs.speeds, fs.c, strict=True):
+        print(f"  {p.astype(int).tolist()!s:14s} up to {v * 1e3:6.2f} mm/s (scaled), c {c:.3f}")
     return 0

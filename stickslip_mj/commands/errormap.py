@@ -13,7 +13,7 @@ from stickslip_mj.maps.errormap import (
     measure_errormap,
     plane_requests,
 )
-from stickslip_mj.maps.strategies import DEFAULT_DRIVE, DRIVES
+from stickslip_mj.maps.strategies import BEST_DRIVE, DRIVES
 from stickslip_mj.maps.tasks import swept_measure
 from stickslip_mj.outputs import json_text, output_set
 from stickslip_mj.physics.drive import Axis
@@ -42,11 +42,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                         f"{DEFAULT_AXIS_POINTS})")
     p.add_argument("--margin", type=float, default=DEFAULT_MARGIN,
                    help=f"c_ij = (1 + margin) * measured ratio (default {DEFAULT_MARGIN})")
-    p.add_argument("--drive", default=DEFAULT_DRIVE, choices=list(DRIVES),
+    p.add_argument("--drive", default=BEST_DRIVE, choices=list(DRIVES),
                    help=f"how mixed requests share the channels: superposed per-axis sawtooths "
                         f"clipped at the rail, per-axis amplitudes kept within the rail "
                         f"(budget), or one common sawtooth (vector); docs/drive_strategies.md "
-                        f"(default {DEFAULT_DRIVE})")
+                        f"(default {BEST_DRIVE}, the most accurate as measured)")
     p.add_argument("--out", metavar="DIR", help="output folder (default errormap_<plane>)")
     p.add_argument("--nthread", type=int, default=0, help="worker threads (0: all cores)")
     _sweep.add_arguments(p)

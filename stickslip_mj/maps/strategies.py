@@ -60,6 +60,12 @@ class DriveStrategy(enum.Enum):
 
 DRIVES = tuple(s.value for s in DriveStrategy)
 DEFAULT_DRIVE = DriveStrategy.SUPERPOSE.value
+# The strategy with the smallest mixed-direction error as measured (docs/drive_strategies.md,
+# mean |e|/|u| of the mixed requests: vector 11.0 / 23.8 / 24.6% in xy / x-theta / y-theta,
+# superpose 18.4 / 32.4 / 28.8%, budget 19.0 / 39.9 / 34.0%): the default of `stickslip
+# errormap` and of the whole-space map. The library's default stays superpose, the drive the
+# shipped per-axis maps and error maps were measured with.
+BEST_DRIVE = DriveStrategy.VECTOR.value
 # Fixed-point iterations of the vector strategy's frequency: S_k(f) changes by a few % over the
 # band, so the iteration contracts fast; 30 steps settle it to well below 1e-9 relative.
 _ITERATIONS = 30

@@ -48,7 +48,7 @@ from stickslip_mj.files import check_provenance, shipped
 from stickslip_mj.maps.calibration import NUMERICS, TIMING, InverseMap
 from stickslip_mj.maps.errormap import DEFAULT_MARGIN, scale_vector
 from stickslip_mj.maps.measure import Measured, Timing, measure
-from stickslip_mj.maps.strategies import DRIVES, DrivePlanner, planner
+from stickslip_mj.maps.strategies import BEST_DRIVE, DRIVES, DrivePlanner, planner
 from stickslip_mj.physics.drive import Axis, AxisCommand
 from stickslip_mj.physics.model import BuiltModel
 
@@ -61,7 +61,7 @@ PATTERNS = np.sign(cube_directions().vectors)
 (+x, -x, +y, -y, +theta, -theta; the order of controllers.cube_directions)."""
 SHARES = (0.25, 0.5, 0.75, 1.0)
 """Shares of the box corner along each direction (1: every active axis at its limit)."""
-DEFAULT_DRIVE = "vector"
+DEFAULT_DRIVE = BEST_DRIVE
 DEFAULT_INTERIOR = 24
 """Seeded random requests inside the box besides the directions (they fill the map's interior)."""
 FAVOURED_THRESHOLD = 0.4
