@@ -14,7 +14,14 @@ It prints time to 100 um, final distance and fluctuation (RMS over the last quar
 turning, and the velocity-error share split into the two periods after each change of
 direction and the rest. Runs take about 10 minutes on two cores.
 
-    python benchmarks/fair_comparison.py [--t-end 14] [--json OUT.json]
+``--kinematic`` runs the same laws (the physics' u_max, a and hysteresis) on the kinematic model
+instead, each with a deterministic e(u) from the maps: the shipped error maps' surrogate for the
+axes (maps.surrogate), the whole-space map's fitted response of the vector drive for the
+physics set, e(u) = F(u) - u, and for the learned map its own residual, F(r(u)) - u (the map
+inverts its fit: what the kinematic model sees of it is the fit's self-consistency, not its
+error at held-back points, which only the physics measures).
+
+    python benchmarks/fair_comparison.py [--t-end 14] [--json OUT.json] [--kinematic]
 """
 
 from __future__ import annotations
@@ -23,7 +30,10 @@ import argparse
 import dataclasses
 import json
 
+import numpy as np
+
 from stickslip_mj.closed_loop.episodes import run_physics
+from stickslip_mj.closed_loop.loop import path_jerkiness
 from stickslip_mj.closed_loop.scenario import load_scenario
 
 WORLDS = ("paper_sim", "crossing")
@@ -36,11 +46,62 @@ def variant(scenario, *, directions: str, drive: str, saturation: str):
     return dataclasses.replace(scenario, controller=ctrl, physics=phys)
 
 
+def kinematic_runs(scenario, t_end: float) -> list[tuple[str, object]]:
+    """The three laws on the kinematic model with the maps' deterministic e(u)."""
+    from controllers import simulate
+    from stickslip_mj.closed_loop.episodes import make_controllers, setup_for
+    from stickslip_mj.maps.calibration import InverseMap
+    from stickslip_mj.maps.surrogate import SurrogateError
+    from stickslip_mj.maps.whole_space import WholeSpaceData, WholeSpaceMap
+    from stickslip_mj.physics.world_scene import build_navigation_model
+
+    built = build_navigation_model(scenario.physics.preset, scenario.world)
+    setup = setup_for(scenario, built=built)
+    whole = WholeSpaceMap(WholeSpaceData.for_model(built), InverseMap.for_model(built), built)
+
+    def raw(u):
+        u = np.atleast_2d(u)
+        return whole.forward(u) - u
+
+    def learned(u):
+        u = np.atleast_2d(u)
+        return np.array([whole.forward(whole.request_for(r)[None])[0] - r for r in u])
+
+    nav = scenario.navigation_function()
+    out = []
+    for label, directions, kind, err in (
+            ("favoured, axes", "axes", "favoured", SurrogateError.for_model(built)),
+            ("favoured, physics set", "physics", "favoured", raw),
+            ("whole-space, learned map", "physics", "whole-space", learned)):
+        scen = dataclasses.replace(scenario, controller=dataclasses.replace(
+            scenario.controller, directions=directions))
+        (law,) = make_controllers(scen, [kind], setup.u_max, built=built)
+        res = simulate(scenario.world, nav, law, err, q0=scenario.start,
+                       dt=scenario.physics.control_period, t_end=t_end, seed=0)
+        out.append((label, res))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--t-end", type=float, default=14.0)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--kinematic", action="store_true")
     args = ap.parse_args()
+    if args.kinematic:
+        print(f"{'world':10s} {'shape':8s} {'law':26s} {'t100 s':>7s} {'final m':>9s} "
+              f"{'turn rad/m':>10s}")
+        for world in WORLDS:
+            for sat in SATURATIONS:
+                base = load_scenario(world)
+                base = dataclasses.replace(base, controller=dataclasses.replace(
+                    base.controller, saturation=sat))
+                for law, r in kinematic_runs(base, args.t_end):
+                    t = "never" if r.time_to_100um_s is None else f"{r.time_to_100um_s:.2f}"
+                    turn = path_jerkiness(r.pose[:, :2])
+                    print(f"{world:10s} {sat:8s} {law:26s} {t:>7s} {r.final_distance_m:9.2e} "
+                          f"{turn:10.0f}", flush=True)
+        return
     rows = []
     for world in WORLDS:
         base = load_scenario(world)

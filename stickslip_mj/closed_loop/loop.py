@@ -574,21 +574,42 @@ def run_closed_loop(models: Sequence[BuiltModel], controllers: Sequence[Controll
     """
     loop = ClosedLoop(models, imaps, world=world, goal=goal, settings=settings,
                       sensing=sensing, nthread=nthread)
-    now = loop.reset(start)
     n = loop.n
     previous = np.full(n, -1)  # the direction recorded at the previous instant
-    while True:
+
+    def policy(now: ControlInstant) -> tuple[np.ndarray, np.ndarray]:
+        nonlocal previous
         u, j = np.zeros((n, 3)), np.full(n, -2)
         for i in np.flatnonzero(now.ready):
             ui, ji = controllers[i].commands(now.used[i][None], previous[i:i + 1])
             u[i], j[i] = ui[0], int(ji[0])
-        loop.decide(u, direction=j)
         previous = j
+        return u, j
+
+    run_to_end(loop, loop.reset(start), policy, progress=progress, controls_out=controls_out)
+    return loop.results(labels)
+
+
+def run_to_end(loop: ClosedLoop, now: ControlInstant,
+               policy: Callable[[ControlInstant], tuple[np.ndarray, np.ndarray]], *,
+               progress: Callable[[float], None] | None = None,
+               controls_out: list | None = None) -> None:
+    """Step a reset closed loop until t_end or until the stop rule has ended every robot.
+
+    Args:
+        loop: the closed loop, reset.
+        now: its current instant (the one :meth:`ClosedLoop.reset` returned).
+        policy: the requests at an instant, ``(u (n, 3), direction (n,))``.
+        progress: called with the share done after each control period.
+        controls_out: if a list, every period's channel voltages (nsim, nstep, nu) are appended.
+    """
+    while True:
+        u, j = policy(now)
+        loop.decide(u, direction=j)
         if loop.done or not now.active.any():
-            break
+            return
         now = loop.advance()
         if controls_out is not None:
             controls_out.append(loop.last_controls)
         if progress is not None:
             progress(now.period / loop.periods)
-    return loop.results(labels)

@@ -34,7 +34,14 @@ from stickslip_mj.closed_loop.episodes import (
     sensing_with,
     world_to_meta,
 )
-from stickslip_mj.closed_loop.loop import ClosedLoop, LoopResult, LoopSettings, Sensing
+from stickslip_mj.closed_loop.loop import (
+    ClosedLoop,
+    ControlInstant,
+    LoopResult,
+    LoopSettings,
+    Sensing,
+    run_to_end,
+)
 from stickslip_mj.closed_loop.scenario import PhysicsMultiScenario
 from stickslip_mj.errors import UserError
 from stickslip_mj.files import atomic_savez
@@ -160,23 +167,19 @@ def run_team(built: BuiltModel, controller: MultiController, imaps: Sequence[Inv
     n = len(built.robots)
     loop = ClosedLoop([built], imaps, world=list(world.worlds), goal=goals,
                       settings=settings or LoopSettings(), sensing=sensing, nthread=nthread)
-    now = loop.reset(np.asarray(starts, float))
     previous = np.full(n, -1)
-    while True:
+
+    def policy(now: ControlInstant) -> tuple[np.ndarray, np.ndarray]:
+        nonlocal previous
         if np.isnan(now.used[:, 0]).any():  # the law waits until it sees every robot
-            u, j = np.zeros((n, 3)), np.full(n, -2)
-        else:
-            u, j = controller.commands(now.used[None], previous[None])
-            u, j = u[0], j[0].astype(int)
-        loop.decide(u, direction=j)
+            return np.zeros((n, 3)), np.full(n, -2)
+        u, j = controller.commands(now.used[None], previous[None])
+        u, j = u[0], j[0].astype(int)
         previous = np.where(now.ready, j, previous)
-        if loop.done or not now.active.any():
-            break
-        now = loop.advance()
-        if controls_out is not None:
-            controls_out.append(loop.last_controls)
-        if progress is not None:
-            progress(now.period / loop.periods)
+        return u, j
+
+    run_to_end(loop, loop.reset(np.asarray(starts, float)), policy, progress=progress,
+               controls_out=controls_out)
     results = loop.results([f"robot{i}" for i in range(n)])
     pose = np.stack([r.pose for r in results], axis=1)
     return TeamResult(label=label, robots=tuple(results), radii=world.radius_array,
