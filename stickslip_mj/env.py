@@ -30,7 +30,12 @@ except ImportError:
                       "pip install 'stickslip_mj[rl]'") from None
 
 from controllers import REACH_DISTANCE, ScenarioError, wrap_angle
-from stickslip_mj.closed_loop.episodes import make_controllers, make_sensing, physics_parts
+from stickslip_mj.closed_loop.episodes import (
+    drive_map,
+    make_controllers,
+    make_sensing,
+    physics_parts,
+)
 from stickslip_mj.closed_loop.loop import ClosedLoop, ControlInstant, Sensing
 from stickslip_mj.closed_loop.scenario import PhysicsScenario, load_scenario
 from stickslip_mj.errors import SimulationError, UserError
@@ -110,7 +115,8 @@ class NavigateEnv(gymnasium.Env):
         settings = self.parts.setup.settings
         self.control_period = settings.control_period
         self.u_max = np.asarray(self.parts.setup.u_max, float)
-        self.loop = ClosedLoop([self.parts.built], [self.parts.inverse], world=sc.world,
+        drive = drive_map(None, sc, self.parts.built, self.parts.inverse)
+        self.loop = ClosedLoop([self.parts.built], [drive], world=sc.world,
                                goal=sc.goal, settings=settings, nthread=nthread, record=False)
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.control_period}
         ws = sc.world.workspace
@@ -344,7 +350,7 @@ class ControllerPolicy:
         _choice("controller", kind, CONTROLLERS)
         try:
             (self.controller,) = make_controllers(base.scenario, (kind,), base.u_max,
-                                                  base.control_period)
+                                                  base.control_period, built=base.parts.built)
         except ScenarioError as exc:
             raise UserError(str(exc)) from None
         self.u_max = base.u_max

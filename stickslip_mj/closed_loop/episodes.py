@@ -159,11 +159,13 @@ def sensing_with(scenario: PhysicsScenario, built: BuiltModel, camera) -> Sensin
     return Sensing(camera=camera, estimator=estimator, stop_distance=stop)
 
 
-def drive_map(kind: str, scenario: PhysicsScenario, built: BuiltModel, inverse: InverseMap):
+def drive_map(kind: str | None, scenario: PhysicsScenario, built: BuiltModel,
+              inverse: InverseMap):
     """What turns a law's requests into axis commands on the physics (``.commands(u)``).
 
-    The favoured law on the physics' own set (``directions = "physics"``) drives with the
-    strategy its set was measured with; otherwise ``[physics] drive``: ``superpose`` (the
+    The favoured law (``kind``) on the physics' own set (``directions = "physics"``) drives with
+    the strategy its set was measured with; any other law (or ``kind`` None: a policy's
+    requests) with ``[physics] drive``: ``superpose`` (the
     inverse map itself), ``budget`` or ``vector`` (maps.strategies), or ``learned`` (the
     whole-space map, maps.whole_space.WholeSpaceMap).
     """
