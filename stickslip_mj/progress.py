@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+
+import numpy as np
 
 
 class Progress:
@@ -34,3 +36,19 @@ class Progress:
     def __exit__(self, *exc) -> None:
         if self._bar is not None:
             self._bar.close()
+
+
+def stages(progress: Callable[[float], None] | None, weights: Sequence[float]
+           ) -> list[Callable[[float], None] | None]:
+    """Split one progress callback into consecutive stages, each its weight's share of it.
+
+    Stage k's callback maps its own share x in [0, 1] to the whole's
+    ``(sum of the weights before k + x * weight_k) / sum of the weights``. A stage of weight 0,
+    or every stage without ``progress``, gets None.
+    """
+    if progress is None:
+        return [None] * len(weights)
+    w = np.asarray(weights, float) / float(np.sum(weights))
+    start = np.concatenate([[0.0], np.cumsum(w)])
+    return [(lambda x, a=a, b=b: progress(float(a + x * b))) if b > 0 else None
+            for a, b in zip(start[:-1], w, strict=True)]

@@ -41,6 +41,7 @@ from stickslip_mj.maps.measure import Timing
 from stickslip_mj.maps.tasks import ModelSpec, cached_model
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.params import robot_preset
+from stickslip_mj.progress import stages
 
 if TYPE_CHECKING:
     from stickslip_mj.sweep import Sweeper
@@ -229,19 +230,12 @@ def run_robot(task: RobotTask, *, nthread: int = 1,
     """
     st = task.settings
     built = cached_model(task.model)
-    cost = np.array(_simulated(st))
-    start = np.concatenate([[0.0], np.cumsum(cost)]) / cost.sum()
-
-    def stage(k: int) -> Callable[[float], None] | None:
-        if progress is None:
-            return None
-        return lambda share: progress(float(start[k] + share * (start[k + 1] - start[k])))
-
-    inverse = calibrate(built, grid=st.grid, nthread=nthread, progress=stage(0))
+    stage = stages(progress, _simulated(st))
+    inverse = calibrate(built, grid=st.grid, nthread=nthread, progress=stage[0])
     con = measure_constraint(built, inverse, axis_points=st.axis_points, margin=st.margin,
-                             nthread=nthread, progress=stage(1))
+                             nthread=nthread, progress=stage[1])
     results = run_physics(st.load(), st.laws, preset=built.preset, t_end=st.t_end,
-                          nthread=nthread, progress=stage(2), inverse=inverse, constraint=con)
+                          nthread=nthread, progress=stage[2], inverse=inverse, constraint=con)
     extra = results[0].extra
     t100 = [r.time_to_100um_s for r in results]
     return RobotRow(

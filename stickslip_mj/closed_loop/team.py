@@ -51,6 +51,7 @@ from stickslip_mj.maps.measure import Timing
 from stickslip_mj.physics.model import BuiltModel, build_model
 from stickslip_mj.physics.params import Preset, get_preset, robot_preset
 from stickslip_mj.physics.world_scene import build_team_model
+from stickslip_mj.progress import stages
 
 
 @dataclass(frozen=True)
@@ -192,17 +193,6 @@ def run_team(built: BuiltModel, controller: MultiController, imaps: Sequence[Inv
 MAP_RUNS = (6 * DEFAULT_GRID + 6, 6 * DEFAULT_AXIS_POINTS)
 
 
-def _stages(progress: Callable[[float], None] | None, weights: Sequence[float]
-            ) -> list[Callable[[float], None] | None]:
-    """One progress callback per stage, each taking its stage's share, the weights' share."""
-    if progress is None:
-        return [None] * len(weights)
-    w = np.asarray(weights, float) / float(np.sum(weights))
-    start = np.concatenate([[0.0], np.cumsum(w)])
-    return [(lambda x, a=a, b=b: progress(float(a + x * b))) if b > 0 else None
-            for a, b in zip(start[:-1], w, strict=True)]
-
-
 def team_presets(scenario: PhysicsMultiScenario) -> list[Preset]:
     """Each robot's preset: its table's preset, or the as-built robot of its build seed."""
     return [get_preset(r.preset) if r.seed is None else robot_preset(r.seed)
@@ -222,9 +212,9 @@ def robot_maps(preset: Preset, view: BuiltModel, scenario: PhysicsMultiScenario,
         u_max, source = physics_u_max(preset.name, scenario, built=view)
         return InverseMap.for_model(view), u_max, source
     alone = build_model(preset)
-    stages = _stages(progress, MAP_RUNS)
-    imap = calibrate(alone, nthread=nthread, progress=stages[0])
-    con = measure_constraint(alone, imap, nthread=nthread, progress=stages[1])
+    parts = stages(progress, MAP_RUNS)
+    imap = calibrate(alone, nthread=nthread, progress=parts[0])
+    con = measure_constraint(alone, imap, nthread=nthread, progress=parts[1])
     u_max, source = physics_u_max(preset, scenario, con, built=alone)
     return imap, u_max, f"{source} (seed {preset.seed}, calibrated here)"
 
@@ -255,9 +245,9 @@ def run_team_physics(scenario: PhysicsMultiScenario, kind: str = "favoured", *,
     t_run = phys.t_end if t_end is None else t_end
     t_cal = sum(MAP_RUNS) * Timing().duration
     weights = [t_cal * (p != get_preset(p.name)) for p in presets] + [len(presets) * t_run]
-    stages = _stages(progress, weights)
+    parts = stages(progress, weights)
     imaps, limits, sources = [], [], []
-    for v, p, stage in zip(views, presets, stages, strict=False):
+    for v, p, stage in zip(views, presets, parts, strict=False):
         imap, u_max, source = robot_maps(p, v, scenario, nthread=nthread, progress=stage)
         cap = np.asarray(phys.u_max_cap, float)
         if np.any(np.isfinite(cap)):
@@ -284,7 +274,7 @@ def run_team_physics(scenario: PhysicsMultiScenario, kind: str = "favoured", *,
     sensing = [sensing_with(scenario, v, c) for v, c in zip(views, cameras, strict=True)]
     res = run_team(built, law, imaps, world=world, starts=scenario.starts,
                    goals=scenario.goals, settings=settings, label=kind, sensing=sensing,
-                   nthread=nthread, progress=stages[-1])
+                   nthread=nthread, progress=parts[-1])
     robots = []
     for i, r in enumerate(res.robots):
         tr = r.trajectory
