@@ -69,7 +69,7 @@ def write(tmp_path, text, name="multi.toml"):
 def test_shipped_swap3_and_micron5_parse_on_both_halves():
     swap = load_multi_scenario(SWAP3)
     assert isinstance(swap, MultiScenario) and swap.n_robots == 3 and swap.name == "swap3"
-    assert swap.world.radii == (0.012,) * 3 and swap.navigation.k == 3.0
+    assert swap.world.radii == (0.014,) * 3 and swap.navigation.k == 3.0
     assert swap.controller.shaping == "log"
     # Each robot goes to the opposite point of the ring; robot 0's start is 1 mm off it, which
     # breaks the mirror symmetry about x = 0 that stalls the exact layout (docs/navigation.md).
@@ -193,6 +193,15 @@ def test_the_physics_model_runs_several_robots_in_one_scene(tmp_path, capsys):
     stem = "swap3_physics_favoured"
     assert {f"{stem}.npz", *(f"{stem}_robot{i}.npz" for i in range(3))} <= set(names)
     assert summary["trajectory"] == str(out / f"{stem}.npz")
+
+
+def test_the_physics_refuses_robot_discs_smaller_than_their_platform(tmp_path, capsys):
+    # micron5's 8.5 mm robots are MiCRoN's; the shipped presets' platform is 13 mm in radius.
+    rc = main(["navigate", "--model", "physics", "--scenario", "micron5", "--t-end", "0.01",
+               "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "robots[0].radius = 0.0085 m is smaller than" in err
+    assert err.count("\n") == 1 and not (tmp_path / "out").exists()
 
 
 def test_several_robots_refuse_a_preset_option(tmp_path, capsys):

@@ -230,13 +230,19 @@ def run_team_physics(scenario: PhysicsMultiScenario, kind: str = "favoured", *,
     monotone at its goal, as for one robot (closed_loop.episodes).
 
     Raises:
-        UserError: an unknown kind, or a scene that cannot be built; EGLUnavailableError for a
-            rendered camera without EGL.
+        UserError: an unknown kind, a robot disc smaller than its platform (the bumper), or a
+            scene that cannot be built; EGLUnavailableError for a rendered camera without EGL.
     """
     if kind not in CONTROLLERS:
         raise UserError(f"unknown controller {kind!r}; accepted: {', '.join(CONTROLLERS)}")
     presets = team_presets(scenario)
     world = scenario.world
+    for i, (r, p) in enumerate(zip(world.radii, presets, strict=True)):
+        if r < p.robot.platform_radius:
+            raise UserError(f"robots[{i}].radius = {r:g} m is smaller than the {p.name} "
+                            f"platform's radius, {p.robot.platform_radius:g} m (its bumper): "
+                            f"the navigation function would not keep the bumpers apart; give "
+                            f"at least {p.robot.platform_radius:g} m for the physics")
     built = build_team_model(presets, world.worlds[0])
     views = [built.robot_view(i) for i in range(len(presets))]
     phys = scenario.physics
