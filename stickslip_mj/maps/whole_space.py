@@ -255,8 +255,9 @@ class FavouredSet:
         vectors: their unit vectors in the scaled space v = (u_x, u_y, L u_theta), (K, 3).
         speeds: V_k, the largest favoured |v| along each, (K,), m/s.
         c: c_k at V_k, (K,).
-        all_c: c_k at each share for all 26 directions, NaN past the first failing share,
-            (26, len(SHARES)); for the figure.
+        all_c: c_k at each measured share for all 26 directions, NaN past the first failing
+            share, (26, len(shares)); for the figure.
+        shares: the measured shares of the box corner, increasing.
         threshold: the threshold c_k had to stay below.
         length_scale: L, m.
     """
@@ -268,6 +269,7 @@ class FavouredSet:
     all_c: np.ndarray
     threshold: float
     length_scale: float
+    shares: np.ndarray
 
     @property
     def kappa(self) -> float:
@@ -294,7 +296,8 @@ def favoured_set(data: WholeSpaceData, *, threshold: float = FAVOURED_THRESHOLD,
     """The favoured half-directions of a whole-space measurement (module docstring)."""
     sc = scale_vector(data.length_scale)
     pats, vecs, speeds, cs = [], [], [], []
-    all_c = np.full((len(PATTERNS), len(SHARES)), np.nan)
+    shares = np.unique(data.share[data.direction >= 0])
+    all_c = np.full((len(PATTERNS), len(shares)), np.nan)
     for k, p in enumerate(PATTERNS):
         rows = np.flatnonzero(data.direction == k)
         rows = rows[np.argsort(data.share[rows], kind="stable")]
@@ -305,9 +308,9 @@ def favoured_set(data: WholeSpaceData, *, threshold: float = FAVOURED_THRESHOLD,
         ratio = np.linalg.norm(e, axis=1) / np.linalg.norm(v, axis=1)
         running = (1 + margin) * np.maximum.accumulate(ratio)
         good = np.cumprod(running < threshold).astype(bool)
-        n = min(len(rows), len(SHARES))
-        all_c[k, :n] = np.where(np.cumprod(np.r_[True, good[:-1]]).astype(bool), running,
-                                np.nan)[:n]
+        col = np.searchsorted(shares, data.share[rows])
+        all_c[k, col] = np.where(np.cumprod(np.r_[True, good[:-1]]).astype(bool), running,
+                                 np.nan)
         if not good.any():
             continue
         last = int(np.flatnonzero(good)[-1])
@@ -318,7 +321,7 @@ def favoured_set(data: WholeSpaceData, *, threshold: float = FAVOURED_THRESHOLD,
         cs.append(float(running[last]))
     return FavouredSet(np.array(pats).reshape(-1, 3), np.array(vecs).reshape(-1, 3),
                        np.array(speeds), np.array(cs), all_c, float(threshold),
-                       data.length_scale)
+                       data.length_scale, shares)
 
 
 class WholeSpaceMap:

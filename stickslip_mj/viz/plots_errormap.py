@@ -14,7 +14,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from stickslip_mj.maps.errormap import ErrorMapResult
-from stickslip_mj.maps.whole_space import PATTERNS, SHARES, FavouredSet
+from stickslip_mj.maps.whole_space import PATTERNS, FavouredSet
 from stickslip_mj.physics.drive import AXIS_ORDER, Axis
 from stickslip_mj.viz import plots
 
@@ -158,7 +158,7 @@ def plot_favoured_set(fs: FavouredSet, *, ax: Axes | None = None) -> dict:
     data = np.ma.masked_invalid(fs.all_c.T)
     im = ax.imshow(data, aspect="auto", cmap="viridis", vmin=0.0, vmax=fs.threshold,
                    origin="lower")
-    ax.set_yticks(range(len(SHARES)), [f"{s:g}" for s in SHARES])
+    ax.set_yticks(range(len(fs.shares)), [f"{s:g}" for s in fs.shares])
     ax.set_xticks(range(len(PATTERNS)), [_pattern_label(p) for p in PATTERNS], rotation=90,
                   fontsize="small")
     ax.set_ylabel("share of the box corner")
