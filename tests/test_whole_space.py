@@ -16,6 +16,7 @@ from stickslip_mj.closed_loop.scenario import load_scenario
 from stickslip_mj.errors import UserError
 from stickslip_mj.maps.calibration import InverseMap
 from stickslip_mj.maps.whole_space import (
+    DEFAULT_INTERIOR,
     FAVOURED_THRESHOLD,
     PATTERNS,
     SHARES,
@@ -119,7 +120,8 @@ def _as_built():
 def test_shipped_whole_space_map_gives_a_spanning_physics_set():
     built = _as_built()
     data = WholeSpaceData.for_model(built)
-    assert data.drive == "vector" and len(data.requested) == len(PATTERNS) * len(SHARES) + 24
+    assert data.drive == "vector"
+    assert len(data.requested) == len(PATTERNS) * len(SHARES) + DEFAULT_INTERIOR
     fs = shipped_favoured_set(built)
     assert np.all(fs.c < FAVOURED_THRESHOLD) and fs.kappa > 0
     scen = load_scenario("paper_sim")

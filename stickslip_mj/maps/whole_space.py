@@ -59,10 +59,10 @@ VERSION = 1
 PATTERNS = np.sign(cube_directions().vectors)
 """The 26 directions of the cube in normalised requests, (26, 3), entries -1, 0, 1, axes first
 (+x, -x, +y, -y, +theta, -theta; the order of controllers.cube_directions)."""
-SHARES = (0.25, 0.5, 0.75, 1.0)
+SHARES = (0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875, 1.0)
 """Shares of the box corner along each direction (1: every active axis at its limit)."""
 DEFAULT_DRIVE = BEST_DRIVE
-DEFAULT_INTERIOR = 24
+DEFAULT_INTERIOR = 100
 """Seeded random requests inside the box besides the directions (they fill the map's interior)."""
 FAVOURED_THRESHOLD = 0.4
 """c_k below which a direction is favoured: under kappa / h = 0.577 / 1.5 = 0.385 ... 0.886 / 1.5
