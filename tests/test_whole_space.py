@@ -188,3 +188,13 @@ def test_velocity_error_split_separates_the_periods_after_a_switch():
     after, rest = r.velocity_error_split()
     assert after == pytest.approx(0.5) and rest == pytest.approx(0.0, abs=1e-12)
     assert 0 < r.velocity_error_share() < after
+
+
+def test_learned_map_passes_through_the_origin_exactly():
+    """No drive, no motion: the fit keeps F(0) = 0 at any smoothing (a fit beside the origin
+    biased every small request, and the law circled 1.5 um about the goal)."""
+    rng = np.random.default_rng(3)
+    data = synthetic(lambda u: u * (0.9 + 0.05 * rng.standard_normal(3)), interior=40)
+    m = WholeSpaceMap(data, InverseMap.for_model(_as_built()), _as_built(), smoothing=0.1)
+    np.testing.assert_allclose(m.forward(np.zeros((1, 3)))[0], 0.0, atol=1e-12 * U.max())
+    np.testing.assert_allclose(m.request_for(np.zeros(3)), 0.0, atol=1e-12 * U.max())

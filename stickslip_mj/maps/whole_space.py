@@ -355,7 +355,15 @@ class WholeSpaceMap:
 
     @staticmethod
     def _fit(x: np.ndarray, y: np.ndarray, smoothing: float) -> RBFInterpolator:
-        return RBFInterpolator(x, y, kernel="thin_plate_spline", degree=1, smoothing=smoothing)
+        """The fit, through ``x[0]``, the origin, exactly (no drive, no motion).
+
+        Smoothing the origin too would let the fit pass beside it (F(0) = 0.15% of U at
+        smoothing 0.1, measured), a constant bias on every small request: the whole-space law
+        then circled 1.5 um about the goal.
+        """
+        per_point = np.full(len(x), float(smoothing))
+        per_point[0] = 0.0
+        return RBFInterpolator(x, y, kernel="thin_plate_spline", degree=1, smoothing=per_point)
 
     def _loo_cost(self, smoothing: float) -> float:
         """Mean squared leave-one-out error of the forward fit; inf where it is singular."""
