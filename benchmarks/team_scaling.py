@@ -17,11 +17,11 @@ which the scaling is read. One scene is one simulation, so it runs on one thread
 from __future__ import annotations
 
 import functools
-import time
 
 import mujoco
 import numpy as np
 from mujoco import rollout
+from overhead import best  # the best of REPEATS runs (benchmarks/overhead.py)
 
 from controllers import Disc, MultiNavigationFunction, MultiRobotWorld, MultiWholeSpaceController
 from stickslip_mj.closed_loop.loop import LoopSettings
@@ -31,19 +31,9 @@ from stickslip_mj.physics.sim import place, settled_state
 from stickslip_mj.physics.world_scene import build_team_model
 
 SIM_TIME = 0.2  # s simulated per measurement
-REPEATS = 2
 TEAMS = (1, 2, 3, 5)
 RING = 0.035  # m, robots on a ring, 60 mm workspace
 RADIUS = 0.012  # m
-
-
-def best(fn) -> float:
-    times = []
-    for _ in range(REPEATS):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
 
 
 def team_world(n: int) -> tuple[MultiRobotWorld, np.ndarray, np.ndarray]:

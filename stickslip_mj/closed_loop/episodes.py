@@ -17,7 +17,7 @@ import numpy as np
 from controllers import CONTROLLERS, Controller, ScenarioError, SphereWorld, a_for_period
 from controllers.directions import PHYSICS
 from stickslip_mj.closed_loop.loop import LoopResult, LoopSettings, Sensing, run_closed_loop
-from stickslip_mj.closed_loop.scenario import LEARNED, PhysicsScenario
+from stickslip_mj.closed_loop.scenario import LEARNED, PhysicsScenario, PhysicsSettings
 from stickslip_mj.errors import UserError
 from stickslip_mj.files import atomic_savez
 from stickslip_mj.maps.calibration import InverseMap
@@ -81,14 +81,23 @@ def setup_for(scenario: PhysicsScenario, *, preset: str | Preset | None = None,
     """
     phys = scenario.physics
     preset = preset or phys.preset
-    u_max, source = physics_u_max(preset, scenario, constraint, built=built)
+    u_max, source = capped(*physics_u_max(preset, scenario, constraint, built=built), phys)
+    return PhysicsSetup(preset, u_max, source, loop_settings(phys, t_end))
+
+
+def capped(u_max: np.ndarray, source: str, phys: PhysicsSettings) -> tuple[np.ndarray, str]:
+    """u_max capped by ``[physics] u_max_cap`` (where it caps), and its source said so."""
     if np.any(np.isfinite(phys.u_max_cap)):
-        u_max = np.minimum(u_max, np.asarray(phys.u_max_cap, float))
-        source += " capped by [physics] u_max_cap"
-    settings = LoopSettings(control_period=phys.control_period,
-                            t_end=t_end if t_end is not None else phys.t_end,
-                            record_every=phys.record_every)
-    return PhysicsSetup(preset, u_max, source, settings)
+        return (np.minimum(u_max, np.asarray(phys.u_max_cap, float)),
+                source + " capped by [physics] u_max_cap")
+    return u_max, source
+
+
+def loop_settings(phys: PhysicsSettings, t_end: float | None = None) -> LoopSettings:
+    """The loop timing of a ``[physics]`` table (``t_end`` overrides its t_end)."""
+    return LoopSettings(control_period=phys.control_period,
+                        t_end=phys.t_end if t_end is None else t_end,
+                        record_every=phys.record_every)
 
 
 def make_controllers(scenario: PhysicsScenario, kinds: Sequence[str], u_max: np.ndarray,

@@ -30,6 +30,8 @@ from stickslip_mj.closed_loop.camera import team_cameras
 from stickslip_mj.closed_loop.episodes import (
     GOAL_DECAY_PER_PERIOD,
     PHYSICS_HYSTERESIS,
+    capped,
+    loop_settings,
     physics_u_max,
     sensing_with,
     world_to_meta,
@@ -255,15 +257,12 @@ def run_team_physics(scenario: PhysicsMultiScenario, kind: str = "favoured", *,
     imaps, limits, sources = [], [], []
     for v, p, stage in zip(views, presets, parts, strict=False):
         imap, u_max, source = robot_maps(p, v, scenario, nthread=nthread, progress=stage)
-        cap = np.asarray(phys.u_max_cap, float)
-        if np.any(np.isfinite(cap)):
-            u_max, source = np.minimum(u_max, cap), source + " capped by [physics] u_max_cap"
+        u_max, source = capped(u_max, source, phys)
         imaps.append(imap)
         limits.append(u_max)
         sources.append(source)
     u_max = np.stack(limits)
-    settings = LoopSettings(control_period=phys.control_period, t_end=t_run,
-                            record_every=phys.record_every)
+    settings = loop_settings(phys, t_run)
     nav = scenario.navigation_function()
     a = np.maximum(scenario.controller.a,
                    multi_a_for_period(nav, u_max, settings.control_period,

@@ -39,12 +39,7 @@ def plot_world(world: SphereWorld, *, ax: Axes | None = None) -> dict[str, list[
         infl.append(Circle(c, r * MM, fill=False, color="0.35", ls="--", lw=0.8))
     for patch in phys + infl:
         ax.add_patch(patch)
-    lim = world.workspace.radius * MM * 1.05
-    ax.set_xlim(c0[0] - lim, c0[0] + lim)
-    ax.set_ylim(c0[1] - lim, c0[1] + lim)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
+    _frame_workspace(ax, world)
     return {"physical": phys, "inflated": infl}
 
 
@@ -127,6 +122,17 @@ def navigation_figures(
     return figs
 
 
+def _frame_workspace(ax: Axes, world: SphereWorld | MultiRobotWorld) -> None:
+    """Limits 5% beyond the workspace disc, equal aspect, millimetre labels."""
+    c0 = np.asarray(world.workspace.center) * MM
+    lim = world.workspace.radius * MM * 1.05
+    ax.set_xlim(c0[0] - lim, c0[0] + lim)
+    ax.set_ylim(c0[1] - lim, c0[1] + lim)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+
+
 def robot_colour(i: int) -> str:
     """Robot ``i``'s colour in every figure of several robots (matplotlib's cycle, C0-C9)."""
     return f"C{i % 10}"
@@ -165,12 +171,7 @@ def plot_multi_trajectories(
         g = result.goals[i, :2] * MM
         (goal,) = ax.plot(g[0], g[1], "*", color=colour, ms=10, mec="k", mew=0.5)
         out["goals"].append(goal)
-    lim = world.workspace.radius * MM * 1.05
-    ax.set_xlim(c0[0] - lim, c0[0] + lim)
-    ax.set_ylim(c0[1] - lim, c0[1] + lim)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
+    _frame_workspace(ax, world)
     ax.legend(loc="upper right", fontsize="small")
     ax.set_title(title)
     return out
