@@ -8,14 +8,13 @@ gets the complete new one). :func:`read_npz` opens one without ever unpickling a
 kind of corruption into a one-line :class:`~stickslip_mj.errors.UserError` naming the file;
 :class:`stickslip_mj.fields.Schema` then checks every field a file type declares.
 
-:func:`shipped` says where a shipped data file lives and :func:`check_provenance` whether a map
-was made on the model in use (and, with a one-line warning, on another MuJoCo version).
+:func:`shipped` says where a shipped data file lives; whether a map was made on the model in use
+is :mod:`stickslip_mj.maps.provenance`'s question (this base layer knows no model).
 """
 
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import json
 import os
 import pathlib
@@ -24,16 +23,13 @@ import zipfile
 import zlib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from stickslip_mj import engine
 from stickslip_mj.errors import UserError
 from stickslip_mj.resources import DATA_DIR
-
-if TYPE_CHECKING:
-    from stickslip_mj.physics.model import BuiltModel
 
 
 @contextlib.contextmanager
@@ -279,52 +275,3 @@ def shipped(kind: str, preset: str, plane: str | None = None) -> pathlib.Path:
         need = "needs a" if kind == "errormap" else "takes no"
         raise ValueError(f"a shipped {kind} {need} plane")
     return DATA_DIR / _SHIPPED[kind].format(preset=preset, plane=plane)
-
-
-def made_on(built: BuiltModel) -> dict[str, Any]:
-    """The provenance a measurement on ``built`` records: what :func:`check_provenance` checks.
-
-    Returns:
-        ``preset``, ``seed``, ``model_hash``, ``numerics`` (the preset's numerical settings) and
-        ``engine`` (:func:`stickslip_mj.engine.versions`), JSON-serialisable.
-    """
-    p = built.preset
-    return dict(preset=p.name, seed=p.seed, model_hash=built.model_hash,
-                numerics=dataclasses.asdict(p.numerics), **{engine.FIELD: engine.versions()})
-
-
-def check_provenance(provenance: Mapping[str, Any], built: BuiltModel, *, what: str,
-                     path: str | os.PathLike, made: str, fix: str) -> None:
-    """Refuse a map that was not made on ``built``: preset and seed, model files, numerics.
-
-    The numerical settings are compared where the file records them (error maps written before
-    they did carry none; they were measured on their preset's defaults). A map made on another
-    MuJoCo version (or recording none) is accepted with one
-    :class:`~stickslip_mj.errors.EngineMismatchWarning` naming ``fix``: the step differs by 1-2%
-    between releases, inside what the loop corrects, but its numbers are not this engine's.
-
-    Args:
-        provenance: the map's recorded provenance (:func:`made_on`: ``preset``, ``seed``,
-            ``model_hash``, ``numerics``, ``engine``).
-        built: the model in use.
-        what: the file type in messages, e.g. ``"inverse map"``.
-        path: the file.
-        made: the verb for how it was made, e.g. ``"calibrated"``.
-        fix: how to remake it, e.g. ``"regenerate it with `stickslip calibrate ...`"``.
-
-    Raises:
-        UserError: one line naming what differs, and the fix.
-    """
-    p = built.preset
-    if provenance.get("preset") != p.name or provenance.get("seed") != p.seed:
-        raise UserError(f"{what} {path} was {made} for preset {provenance.get('preset')!r} "
-                        f"(seed {provenance.get('seed')!r}), not {p.name!r} (seed {p.seed!r}); "
-                        f"use that preset's map or {fix}")
-    if provenance.get("model_hash") != built.model_hash:
-        raise UserError(f"{what} {path} was {made} on model files "
-                        f"{str(provenance.get('model_hash'))[:12]}, these are "
-                        f"{built.model_hash[:12]}; {fix}")
-    if "numerics" in provenance and provenance["numerics"] != dataclasses.asdict(p.numerics):
-        raise UserError(f"{what} {path} was {made} with other numerical settings "
-                        f"({provenance['numerics']!r}); {fix}")
-    engine.warn_if_foreign(provenance.get(engine.FIELD), what=what, path=path, fix=fix)

@@ -26,6 +26,7 @@ from stickslip_mj.closed_loop.scenario import (
 )
 from stickslip_mj.errors import UserError
 from stickslip_mj.maps.calibration import InverseMap
+from stickslip_mj.maps.drive_map import DriveMap
 from stickslip_mj.maps.errormap import Constraint, shipped_constraint
 from stickslip_mj.maps.whole_space import shipped_favoured_set
 from stickslip_mj.physics.model import BuiltModel
@@ -189,8 +190,8 @@ def sensing_with(scenario: PhysicsScenario, built: BuiltModel, camera) -> Sensin
 
 
 def drive_map(kind: str | None, scenario: PhysicsScenario, built: BuiltModel,
-              inverse: InverseMap):
-    """What turns a law's requests into axis commands on the physics (``.commands(u)``).
+              inverse: InverseMap) -> DriveMap:
+    """What turns a law's requests into axis commands on the physics: a DriveMap.
 
     The favoured law (``kind``) on the physics' own set (``directions = "physics"``) drives with
     the strategy its set was measured with; any other law (or ``kind`` None: a policy's

@@ -29,7 +29,7 @@ import numpy as np
 
 from controllers import REACH_DISTANCE, Controller, SphereWorld
 from stickslip_mj.closed_loop.estimation import stop_reached
-from stickslip_mj.maps.calibration import InverseMap
+from stickslip_mj.maps.drive_map import DriveMap
 from stickslip_mj.physics.drive import Axis, AxisCommand, Drive, Mode
 from stickslip_mj.physics.model import BuiltModel
 from stickslip_mj.physics.sim import Recorder, Runner
@@ -254,7 +254,7 @@ class Sensing:
     stop_distance: float = 0.0
 
 
-def commands_for(imap: InverseMap, u: np.ndarray) -> dict[Axis, AxisCommand]:
+def commands_for(imap: DriveMap, u: np.ndarray) -> dict[Axis, AxisCommand]:
     """The inverse map's axis commands for u, with scanning set to re-centre at the stroke end.
 
     Requests beyond the calibrated range are saturated per axis (the controllers respect u_max,
@@ -314,7 +314,7 @@ class ClosedLoop:
         models: navigation-scene models (stickslip_mj.physics.world_scene), one per simulation,
             each with the same number of robots (robot k of simulation s is robot
             ``s * nrobot + k`` of the loop).
-        imaps: inverse drive maps, one per robot.
+        imaps: drive maps (:class:`~stickslip_mj.maps.drive_map.DriveMap`), one per robot.
         world: the controllers.SphereWorld (for clearance), or one per robot (each robot's own
             inflated world).
         goal: goal pose [x, y, theta], (3,) for all or one per robot, (n, 3).
@@ -329,7 +329,7 @@ class ClosedLoop:
         UserError: with ``record``, records of ``settings.t_end`` that would not fit in memory.
     """
 
-    def __init__(self, models: Sequence[BuiltModel], imaps: Sequence[InverseMap], *,
+    def __init__(self, models: Sequence[BuiltModel], imaps: Sequence[DriveMap], *,
                  world: SphereWorld | Sequence[SphereWorld], goal: Sequence[float] | np.ndarray,
                  settings: LoopSettings = LoopSettings(),
                  sensing: Sequence[Sensing] | None = None, nthread: int = 0, record: bool = True):
@@ -544,7 +544,7 @@ class ClosedLoop:
 
 
 def run_closed_loop(models: Sequence[BuiltModel], controllers: Sequence[Controller],
-                    imaps: Sequence[InverseMap], *, world: SphereWorld, start: Sequence[float],
+                    imaps: Sequence[DriveMap], *, world: SphereWorld, start: Sequence[float],
                     goal: Sequence[float],
                     settings: LoopSettings = LoopSettings(), labels: Sequence[str] | None = None,
                     sensing: Sequence[Sensing] | None = None, nthread: int = 0,
@@ -557,7 +557,7 @@ def run_closed_loop(models: Sequence[BuiltModel], controllers: Sequence[Controll
     Args:
         models: navigation-scene models (stickslip_mj.physics.world_scene), one per robot.
         controllers: the laws (``controllers.Controller``), one per robot.
-        imaps: inverse drive maps, one per robot.
+        imaps: drive maps (:class:`~stickslip_mj.maps.drive_map.DriveMap`), one per robot.
         world: the controllers.SphereWorld (for clearance).
         start: common start pose [x, y, theta].
         goal: goal pose.

@@ -53,8 +53,9 @@ from stickslip_mj.fields import (
     Section,
     Text,
 )
-from stickslip_mj.files import check_provenance, made_on, remake, shipped, write_npz
+from stickslip_mj.files import remake, shipped, write_npz
 from stickslip_mj.maps.measure import Measured, Timing, measure
+from stickslip_mj.maps.provenance import check_provenance, made_on
 from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, validate_stepping
 from stickslip_mj.physics.model import BuiltModel
 from stickslip_mj.physics.params import INTEGRATORS

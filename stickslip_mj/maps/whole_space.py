@@ -54,10 +54,11 @@ from stickslip_mj.fields import (
     Section,
     Text,
 )
-from stickslip_mj.files import check_provenance, made_on, remake, shipped
+from stickslip_mj.files import remake, shipped
 from stickslip_mj.maps.calibration import NUMERICS, TIMING, InverseMap
 from stickslip_mj.maps.errormap import DEFAULT_MARGIN, scale_vector
 from stickslip_mj.maps.measure import Measured, Timing, measure
+from stickslip_mj.maps.provenance import check_provenance, made_on
 from stickslip_mj.maps.strategies import BEST_DRIVE, DRIVES, DrivePlanner, planner
 from stickslip_mj.physics.drive import Axis, AxisCommand
 from stickslip_mj.physics.model import BuiltModel
