@@ -1,4 +1,4 @@
-"""The README's claims about the emergent error, with the spread they have.
+"""The claims about the emergent error (docs/claims.md), with the spread they have.
 
 A claim about emergent physics is a property of the robot only where it survives the numerical
 settings, the engine version and a second engine. This script measures the headline numbers of
@@ -43,7 +43,7 @@ ONSET_SUSTAINED = "rocking onset x 150 V, sustained, Hz"
 NOMINAL_FAVOURED = "nominal 5x5 xy map: favoured mean |e|/|u|, %"
 NOMINAL_MIXED = "nominal 5x5 xy map: mixed mean |e|/|u|, %"
 QUICK_AMPLITUDES = (2, 4, 6, 8, 10, 15, 20, 150)  # engine_drift.py --quick's, V
-# The numbers whose spread the README states.
+# The numbers whose spread docs/claims.md states.
 NUMBERS = (
     "step x 350 Hz 90 V, um",
     "step theta 600 Hz 150 V, mrad",

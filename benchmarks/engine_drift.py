@@ -1,7 +1,7 @@
 """Engine drift: the headline numbers measured on two MuJoCo versions, side by side.
 
 The engine is part of the physics. This script measures, on the engine of the interpreter that
-runs it, the numbers the README and the tests rest on:
+runs it, the numbers docs/ and the tests rest on:
 
 - the step per cycle at the regular drive points of the convergence study (x 350 Hz 90 V,
   theta 600 Hz 150 V) and at the exact-reference points (x 50, 100, 200 Hz 150 V, with the

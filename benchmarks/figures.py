@@ -1,4 +1,4 @@
-"""The README's figures that come from shipped data: Fig. 2 and Fig. 4 of the as-built robot.
+"""Figures from shipped data (docs/calibration.md): Fig. 2 and Fig. 4 of the as-built robot.
 
 Reads ``stickslip_mj/data/errormap_as-built_xy.npz`` (regenerate it with ``stickslip errormap``)
 and writes docs/fig2_fig4_as-built.png.

@@ -39,7 +39,7 @@ def test_shipped_maps_match_the_current_model():
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="model 0.3.0: -theta at the top of its band comes back "
                    "-1.176 rad/s for -1.246 requested, 5.6% off against the calibration's "
-                   "own 3.9% error estimate (left open; README, docs/contact.md)")
+                   "own 3.9% error estimate (left open; docs/contact.md)")
 def test_round_trip_along_each_half_direction(built, inv):
     # Request the midpoint speed between two calibration points of each half-direction, in the
     # middle and at the top of the band, and run the physics with the map's commands. The

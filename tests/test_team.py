@@ -84,9 +84,9 @@ def test_robots_of_one_scene_do_not_interact():
 
     The two robots' constraints share no rows, so any interaction is numerical. Bounds:
     - the idle robot: a mechanical coupling would move it at a share of order one of the driven
-      robot's speed (13 mm/s); its own zero-drive creep is about 1 um/s (README). It must stay
-      below 1% of the driven robot's displacement, two orders above the creep and two below a
-      coupling.
+      robot's speed (13 mm/s); its own zero-drive creep is below 1 um/s (docs/contact.md,
+      "Creep"). It must stay below 1% of the driven robot's displacement, two orders above the
+      creep and two below a coupling.
     - the driven robot: its steady velocity in the scene differs from its velocity alone by no
       more than twice what the robot alone changes when only the solver's termination changes
       (tolerance 1e-10 against 0): the spread that numerical perturbations alone produce.

@@ -2,7 +2,7 @@
 
 Every command checks all of its arguments here before it builds a model, simulates or writes
 anything; each refusal is a :class:`~stickslip_mj.errors.UserError` whose one line names the
-option, the value given and what is accepted. The bounds are listed in the README ("Refusals and
+option, the value given and what is accepted. The bounds are listed in docs/cli.md ("Refusals and
 exit statuses").
 """
 

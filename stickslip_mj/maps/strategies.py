@@ -94,7 +94,7 @@ class AmplitudeLaw:
     (``benchmarks/drive_strategies.py`` prints it; x, y and theta at 300 and 900 Hz, 40, 75,
     110, 150 V): shares 0.24-0.27, 0.48-0.51, 0.69-0.74 at 40, 75, 110 V, against 0.267, 0.500,
     0.733 for a line through zero; a line through (A0, 0) fits them with A0 = 3-7 V, and the
-    zero-step amplitude is 5-8 V (README); 4 V is taken.
+    zero-step amplitude is 5-8 V (model 0.2.0; 10 V on 0.3.0, docs/physics.md); 4 V is taken.
 
     Attributes:
         offset: A0, V.

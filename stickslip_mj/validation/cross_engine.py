@@ -11,8 +11,8 @@ its largest value over the window (``foot_lift``), and the share of the window's
 some foot leaves the plate.
 
 The project has no numeric rule for its rocking regime ("a foot's normal force drops to zero for
-part of most cycles, and the platform rises up to about 1 um", README). Leaving the plate alone
-is not it: at 150 V a foot unloads for a moment at every flyback from 50 Hz on (10-140 nm of
+part of most cycles, and the platform rises up to about 1 um", docs/physics.md). Leaving the plate
+alone is not it: at 150 V a foot unloads for a moment at every flyback from 50 Hz on (10-140 nm of
 clearance on both engines). The rule here: the platform **rocks** when, in the steady window, a
 foot rises off the plate by more than the contact's static compression W / k_n (0.116 um on the
 nominal robot), i.e. the foot's flight exceeds the elastic scale of the contact that carries it.
