@@ -146,3 +146,13 @@ def test_the_layer_map_leaves_no_package_out():
     packages = {f"{p.parent.relative_to(ROOT)}/" for p in ROOT.glob("stickslip_mj/**/__init__.py")}
     packages.add("controllers/")
     assert sorted(packages - set(_layer_map())) == []
+
+
+def test_the_quick_start_is_the_two_commands_and_ci_runs_its_test_command():
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    block = text.split("## Quick start", 1)[1].split("```", 2)[1]
+    commands = [line.split("#")[0].strip() for line in block.splitlines()[1:] if line.strip()]
+    assert commands == ["make demo", "make test"]
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines()
+    steps = [line.strip() for line in ci if line.strip() and not line.lstrip().startswith("#")]
+    assert steps[-1] == "make test"  # .ci/run runs the README's test command, last
