@@ -38,7 +38,9 @@ SPIN_MAX = 100.0
 # Any duration or time in a file, s: a day of simulated time is 4e10 steps of 2 us, beyond
 # anything this package runs.
 TIME_MAX = 86400.0
-# Largest MuJoCo timestep accepted, s (the presets' own limit, physics.params.validate_preset).
+# Largest timestep a data file may record, s: a file's sanity bound, not the physics' limit. The
+# one limit of a run is the preset's (physics.params.validate_preset: 1/20 of the tube tip's
+# period, 10 us for the nominal tube); a replay rebuilds the file's preset by name, with its own.
 TIMESTEP_MAX = 1e-4
 # Largest stepping frequency, Hz: the flyback takes at least one period of the tube's bending mode
 # (~0.2 ms) and at most half the sawtooth period, so no drive steps above ~2.4 kHz.
