@@ -307,7 +307,10 @@ positions, so a far larger team is no scenario this code was measured on."""
 
 TABLES = ("workspace", "obstacles", "robot", "robots", "navigation", "controller", "simulation",
           "error")
-"""The tables this half reads; another layer may read more (``extensions``).
+"""The tables this half reads; another layer may read more (``extensions``). Loaded alone
+(``extensions=None``, the default) a scenario's other tables are passed over, so every shipped
+scenario loads without ``stickslip_mj``; the physics layer names its own tables and the tables
+neither layer reads are refused there (``stickslip_mj.closed_loop.scenario``).
 
 ``[robot]`` makes a :class:`Scenario`, ``[[robots]]`` (one table per robot) a
 :class:`MultiScenario`; a file gives one of the two (:func:`is_multi`)."""
@@ -425,14 +428,16 @@ def settings(cls: type, tab: dict[str, Any], where: str) -> Any:
 
 
 def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
-                       extensions: tuple[str, ...] = ()) -> Scenario:
+                       extensions: tuple[str, ...] | None = None) -> Scenario:
     """Build and validate a :class:`Scenario` from parsed TOML.
 
     Args:
         data: The parsed TOML.
         name: A label.
         extensions: Further tables a caller reads and validates itself (e.g. ``stickslip_mj``'s
-            ``[physics]``, ``[camera]``, ``[estimator]``); they are skipped here, not refused.
+            ``[physics]``, ``[camera]``, ``[estimator]``): skipped here, and every other unknown
+            table refused. None (the default, this package alone): every table it does not
+            read is passed over (:data:`TABLES`).
 
     Raises:
         ScenarioError: One line naming the first missing, unknown or invalid element.
@@ -476,8 +481,8 @@ def is_multi(data: dict[str, Any]) -> bool:
 
 
 def multi_scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
-                             extensions: tuple[str, ...] = (),
-                             robot_keys: tuple[str, ...] = ()) -> MultiScenario:
+                             extensions: tuple[str, ...] | None = None,
+                             robot_keys: tuple[str, ...] | None = None) -> MultiScenario:
     """Build and validate a :class:`MultiScenario` from parsed TOML with ``[[robots]]``.
 
     Each ``[[robots]]`` table gives ``radius`` (m), ``start`` and ``goal`` ``[x, y, theta]``
@@ -491,7 +496,8 @@ def multi_scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
         extensions: Further tables a caller reads and validates itself (see
             :func:`scenario_from_dict`).
         robot_keys: Further keys of each ``[[robots]]`` table a caller reads itself (e.g. the
-            physics' ``preset`` and ``seed``); skipped here, not refused.
+            physics' ``preset`` and ``seed``): skipped here, every other key refused. None (the
+            default, alone): the keys it does not read are passed over.
 
     Raises:
         ScenarioError: One line naming the first missing, unknown or invalid element.
@@ -508,9 +514,9 @@ def multi_scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
     if len(robots) > MAX_ROBOTS:
         raise ScenarioError(f"{len(robots)} robots are more than the {MAX_ROBOTS} a scenario "
                             f"may have")
-    known = ROBOT_KEYS + tuple(robot_keys)
-    for i, r in enumerate(robots):
-        only_keys(r, known, f"robots[{i}]")
+    if robot_keys is not None:
+        for i, r in enumerate(robots):
+            only_keys(r, ROBOT_KEYS + tuple(robot_keys), f"robots[{i}]")
     radii = tuple(number(r, "radius", f"robots[{i}]") for i, r in enumerate(robots))
     starts = [vector(r, "start", f"robots[{i}]", 3) for i, r in enumerate(robots)]
     goals = [vector(r, "goal", f"robots[{i}]", 3) for i, r in enumerate(robots)]
@@ -547,10 +553,12 @@ def _stand_in_k(scen: Scenario | MultiScenario) -> float:
     return 4.0 if scen.navigation.k == AUTO else float(scen.navigation.k)
 
 
-def _check_tables(data: object, extensions: tuple[str, ...]) -> None:
-    """A table of tables, each known to this half or named in ``extensions``."""
+def _check_tables(data: object, extensions: tuple[str, ...] | None) -> None:
+    """A table of tables, each known to this half or named in ``extensions`` (None: any)."""
     if not isinstance(data, dict):
         raise ScenarioError(f"a scenario must be a table of tables, got {type(data).__name__}")
+    if extensions is None:
+        return
     known = set(TABLES) | set(extensions)
     unknown = sorted(str(k) for k in set(data) - known)
     if unknown:
@@ -654,7 +662,7 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     return data
 
 
-def load_scenario(path: str | Path, *, extensions: tuple[str, ...] = ()) -> Scenario:
+def load_scenario(path: str | Path, *, extensions: tuple[str, ...] | None = None) -> Scenario:
     """Read and validate a scenario TOML file (see :func:`scenario_from_dict`).
 
     Raises:
@@ -663,7 +671,8 @@ def load_scenario(path: str | Path, *, extensions: tuple[str, ...] = ()) -> Scen
     return scenario_from_dict(read_toml(path), name=Path(path).stem, extensions=extensions)
 
 
-def load_multi_scenario(path: str | Path, *, extensions: tuple[str, ...] = ()) -> MultiScenario:
+def load_multi_scenario(path: str | Path, *,
+                        extensions: tuple[str, ...] | None = None) -> MultiScenario:
     """Read and validate a scenario TOML file of several robots (:func:`multi_scenario_from_dict`).
 
     Raises:

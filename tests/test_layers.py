@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import ast
 import pathlib
+import subprocess
+import sys
 
 import pytest
 
@@ -75,3 +77,27 @@ def test_controllers_import_neither_mujoco_nor_the_package():
                      [node.module] if isinstance(node, ast.ImportFrom) and node.module else [])
             bad = [n for n in names if n.split(".")[0] in {"mujoco", "stickslip_mj"}]
             assert not bad, f"{path.relative_to(ROOT)} imports {bad}"
+
+
+def test_controllers_alone_load_every_shipped_scenario(tmp_path):
+    # In a fresh interpreter where importing mujoco or stickslip_mj fails: the controllers
+    # package reads its own tables of every shipped scenario and passes over the physics' ones.
+    script = tmp_path / "alone.py"
+    script.write_text(
+        "import importlib.abc, pathlib, sys\n"
+        "class Block(importlib.abc.MetaPathFinder):\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] in ('mujoco', 'stickslip_mj'):\n"
+        "            raise ImportError(f'{name} is blocked')\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "from controllers.scenario import is_multi, load_multi_scenario, load_scenario, read_toml\n"
+        "for f in sorted(pathlib.Path(sys.argv[1]).glob('*.toml')):\n"
+        "    multi = is_multi(read_toml(f))\n"
+        "    s = (load_multi_scenario if multi else load_scenario)(f)\n"
+        "    print(f.name, type(s).__name__)\n"
+        "assert 'mujoco' not in sys.modules and 'stickslip_mj' not in sys.modules\n")
+    out = subprocess.run([sys.executable, str(script), str(ROOT / "scenarios")], cwd=ROOT,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    shipped = sorted(p.name for p in (ROOT / "scenarios").glob("*.toml"))
+    assert [line.split()[0] for line in out.stdout.splitlines()] == shipped

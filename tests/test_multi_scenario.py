@@ -106,9 +106,12 @@ def test_per_robot_preset_and_seed_go_to_the_physics(tmp_path):
     bad = WORLD + robots_toml(GOOD[0] + ('preset = "nominal"\nseed = 7\n',), GOOD[1])
     with pytest.raises(ScenarioError, match=r"robots\[0\]\.seed draws an as-built robot"):
         load_any_scenario(write(tmp_path, bad))
-    # The controllers half skips those keys only when told they belong to the caller.
+    # Alone, the controllers half passes over the keys it does not read; told which keys are
+    # its caller's (here none), it refuses every other.
+    alone = multi_scenario_from_dict(read_toml(tmp_path / "multi.toml"))
+    assert alone.world.radii == (GOOD[0][0], GOOD[1][0])
     with pytest.raises(ScenarioError, match=r"unknown key robots\[0\]\.preset"):
-        multi_scenario_from_dict(read_toml(tmp_path / "multi.toml"))
+        multi_scenario_from_dict(read_toml(tmp_path / "multi.toml"), robot_keys=())
 
 
 def test_single_robot_files_are_unchanged():
