@@ -303,8 +303,8 @@ class Section(_Field):
 
 
 @dataclass(frozen=True)
-class Records(_Field):
-    """A list of JSON objects, each with the same fields (names printed as ``key[i].field``).
+class Records(Section):
+    """A list of JSON objects, each a :class:`Section` of ``fields`` (names ``key[i].field``).
 
     Attributes:
         key: the list's name.
@@ -312,16 +312,11 @@ class Records(_Field):
         required, nullable: as for :class:`Num`.
     """
 
-    key: str
-    fields: tuple[_Field, ...]
-    required: bool = True
-    nullable: bool = False
-
     def _problem(self, value: Any, name: str, ctx: _Context) -> str | None:
         if not isinstance(value, list):
             return f"header field {name} = {_show(value)} is not a list"
         for i, item in enumerate(value):
-            why = Section(f"{name}[{i}]", self.fields)._problem(item, f"{name}[{i}]", ctx)
+            why = super()._problem(item, f"{name}[{i}]", ctx)
             if why is not None:
                 return why
         return None

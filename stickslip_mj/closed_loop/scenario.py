@@ -263,28 +263,25 @@ def _check_timing(p: PhysicsSettings) -> None:
 def _check_ranges(scen: PhysicsScenario | PhysicsMultiScenario) -> None:
     """Ranges of [physics], [camera] and [estimator] (types are checked by ``settings``)."""
     p, c, e = scen.physics, scen.camera, scen.estimator
-    positive = [
-        ("physics.control_period", p.control_period, "s"),
-        ("physics.t_end", p.t_end, "s"),
-        ("camera.rate", c.rate, "Hz"),
-        ("camera.sigma_xy", c.sigma_xy, "m"),
-        ("camera.sigma_theta", c.sigma_theta, "rad"),
+    # (name, value, unit, zero accepted)
+    lower_bounds = [
+        ("physics.control_period", p.control_period, "s", False),
+        ("physics.t_end", p.t_end, "s", False),
+        ("camera.rate", c.rate, "Hz", False),
+        ("camera.sigma_xy", c.sigma_xy, "m", False),
+        ("camera.sigma_theta", c.sigma_theta, "rad", False),
+        ("physics.stop_distance", p.stop_distance, "m", True),
+        ("camera.pixel_noise", c.pixel_noise, "grey levels", True),
+        ("camera.blur", c.blur, "px", True),
+        ("estimator.process_noise_xy", e.process_noise_xy, "m/sqrt(s)", True),
+        ("estimator.process_noise_theta", e.process_noise_theta, "rad/sqrt(s)", True),
+        ("estimator.velocity_noise_ratio", e.velocity_noise_ratio, "", True),
+        ("estimator.stop_distance", e.stop_distance, "m", True),
     ]
-    for where, val, unit in positive:
-        if not val > 0:
-            raise ScenarioError(f"{where} must be > 0 {unit}, got {val}")
-    at_least_zero = [
-        ("physics.stop_distance", p.stop_distance, "m"),
-        ("camera.pixel_noise", c.pixel_noise, "grey levels"),
-        ("camera.blur", c.blur, "px"),
-        ("estimator.process_noise_xy", e.process_noise_xy, "m/sqrt(s)"),
-        ("estimator.process_noise_theta", e.process_noise_theta, "rad/sqrt(s)"),
-        ("estimator.velocity_noise_ratio", e.velocity_noise_ratio, ""),
-        ("estimator.stop_distance", e.stop_distance, "m"),
-    ]
-    for where, val, unit in at_least_zero:
-        if not val >= 0:
-            raise ScenarioError(f"{where} must be >= 0 {unit}".rstrip() + f", got {val}")
+    for where, val, unit, zero in lower_bounds:
+        if not (val >= 0 if zero else val > 0):
+            raise ScenarioError(f"{where} must be {'>=' if zero else '>'} 0 {unit}".rstrip()
+                                + f", got {val}")
     # Noise beyond these is no sensor and no model: a position error wider than the workspace, a
     # heading error beyond half a turn, a velocity error ten times the velocity.
     ws = scen.world.workspace.radius
