@@ -24,10 +24,11 @@ from scipy import optimize
 
 from controllers.errors import ScenarioError
 from controllers.multi_world import MultiRobotWorld
+from controllers.navigation import LogPhiEvaluations, log_phi_from_parts
 
 
 @dataclass(frozen=True)
-class MultiNavigationFunction:
+class MultiNavigationFunction(LogPhiEvaluations):
     """phi(Q) = gamma / (gamma^k + beta)^(1/k) on the stacked configuration of N robots.
 
     With ``rho = R_0 - min_i r_i``, ``p~ = (p - c_0) / rho`` and ``rho_i = R_0 - r_i``:
@@ -38,11 +39,12 @@ class MultiNavigationFunction:
     * ``beta`` = the product of all of them.
 
     Evaluation is in logs as in :class:`NavigationFunction` (no overflow for any k >= 1); outside
-    the free set phi is clipped to 1 and its gradient to 0. ``log phi`` is formed as
-    ``-log1p(beta / gamma^k) / k``, which resolves ``1 - phi`` down to 1e-300 on the flat plateau
-    far from the goal (``-log(1 - phi)`` shaping and :func:`check_k_multi` need it). For N = 1
-    the terms and their order are those of :class:`NavigationFunction`; the values agree to
-    rounding.
+    the free set phi is clipped to 1 and its gradient to 0. ``log phi`` is formed by the one
+    robot's :func:`~controllers.navigation.log_phi_from_parts`, in its exact form everywhere
+    (``-log1p(beta / gamma^k) / k``, which resolves ``1 - phi`` down to 1e-300 on the flat
+    plateau far from the goal: ``-log(1 - phi)`` shaping and :func:`check_k_multi` need it). For
+    N = 1 the terms and their order are those of :class:`NavigationFunction`; the values agree
+    to rounding.
 
     Attributes:
         world: The shared world.
@@ -125,10 +127,7 @@ class MultiNavigationFunction:
             lbi = np.log(np.where(betas > 0, betas, 1.0))  # (m, F)
             lb = lbi.sum(axis=1)
             big_l = np.logaddexp(k * lg, lb)  # log(gamma^k + beta)
-            # log phi = lg - big_l / k = -log(1 + beta / gamma^k) / k. The right-hand form keeps
-            # its relative precision where beta << gamma^k (phi within 1e-16 of 1, the plateau
-            # far from the goal at large k), where the left-hand difference rounds to 0.
-            log_phi = np.where(free, -np.logaddexp(0.0, lb - k * lg) / k, 0.0)
+        log_phi = log_phi_from_parts(lg, lb, free, k, plateau=math.inf)  # exact everywhere
         if not want_grad:
             return log_phi, None
         phi = np.exp(log_phi)
@@ -160,43 +159,9 @@ class MultiNavigationFunction:
             raise ValueError(f"Q must have shape {shape} or (m, *{shape}), got {np.shape(q)}")
         return arr, False
 
-    # -- public ------------------------------------------------------------------------------
-
-    def log_value_and_gradient(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Log of phi and the gradient of phi in one pass (``-log(1 - phi)`` shaping needs both)."""
-        arr, single = self._batch(q)
-        log_phi, grad = self._evaluate(arr, want_grad=True)
-        return (log_phi[0], grad[0]) if single else (log_phi, grad)
-
-    def log_value(self, q: np.ndarray) -> np.ndarray:
-        """Log of phi at configurations ``(N, 3)`` or ``(m, N, 3)``; shape ``()`` or ``(m,)``."""
-        arr, single = self._batch(q)
-        out, _ = self._evaluate(arr, want_grad=False)
-        return out[0] if single else out
-
-    def value(self, q: np.ndarray) -> np.ndarray:
-        """Phi in [0, 1] at configurations ``(N, 3)`` or ``(m, N, 3)``; 1 outside the free set."""
-        return np.exp(self.log_value(q))
-
-    def gradient(self, q: np.ndarray) -> np.ndarray:
-        """World-frame gradient, one ``[d/dx_i, d/dy_i, d/dtheta_i]`` block per robot.
-
-        Args:
-            q: Configurations ``(N, 3)`` or ``(m, N, 3)`` (m, m, rad).
-
-        Returns:
-            Shape of ``q`` (1/m, 1/m, 1/rad).
-        """
-        arr, single = self._batch(q)
-        _, grad = self._evaluate(arr, want_grad=True)
-        return grad[0] if single else grad
-
-    def value_and_gradient(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Both phi and its gradient in one pass (see :meth:`value` and :meth:`gradient`)."""
-        arr, single = self._batch(q)
-        log_phi, grad = self._evaluate(arr, want_grad=True)
-        phi = np.exp(log_phi)
-        return (phi[0], grad[0]) if single else (phi, grad)
+    # -- public: log_value, value, gradient, log_value_and_gradient, value_and_gradient ------
+    # (LogPhiEvaluations), on configurations (N, 3) or (m, N, 3) (m, m, rad); the gradient has
+    # the shape of q: one [d/dx_i, d/dy_i, d/dtheta_i] block per robot (1/m, 1/m, 1/rad).
 
     def goal_hessian(self) -> np.ndarray:
         """Diagonal of the Hessian of phi at the goal, one row per robot ``(N, 3)``.

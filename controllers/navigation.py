@@ -19,21 +19,24 @@ is used, which is exact to rounding but was not the one the shipped scenarios ra
 """
 
 
-def log_phi_from_parts(lg: np.ndarray, lb: np.ndarray, free: np.ndarray, k: float
-                       ) -> np.ndarray:
+def log_phi_from_parts(lg: np.ndarray, lb: np.ndarray, free: np.ndarray, k: float, *,
+                       plateau: float = PLATEAU) -> np.ndarray:
     """The log of phi from ``log gamma``, ``log beta`` and the free mask (0 outside the free set).
 
     ``log gamma - log(gamma^k + beta) / k``; where beta << gamma^k (near the walls, or far from
     the goal at large k) that difference cancels to rounding noise, even to 0 or a positive
     value, and 1 - phi, which the -log(1 - phi) shaping divides by, is lost. There the equal
-    form ``-log(1 + beta / gamma^k) / k`` keeps its relative precision; it is used only where
-    ``|log phi| <`` :data:`PLATEAU`, so every value the difference gives to 6 digits is kept.
+    form ``-log(1 + beta / gamma^k) / k`` keeps its relative precision (about 10 eps in
+    ``1 - phi`` everywhere). It is used where ``|log phi| < plateau``: the one robot's default,
+    :data:`PLATEAU`, keeps every value the difference gives to 6 digits, so the shipped
+    scenarios' runs stay bit-identical; ``plateau = inf`` (the team's function, which never ran
+    with the difference) takes the exact form everywhere.
     """
     with np.errstate(divide="ignore", invalid="ignore"):
         big_l = np.logaddexp(k * lg, lb)  # log(gamma^k + beta)
         log_phi = np.where(free, lg - big_l / k, 0.0)
         exact = -np.logaddexp(0.0, lb - k * lg) / k
-    return np.where(free & (exact > -PLATEAU), exact, log_phi)
+    return np.where(free & (exact > -plateau), exact, log_phi)
 
 
 class LogPhiEvaluations:
