@@ -198,6 +198,15 @@ class SphereWorld:
             gap = np.minimum(gap, d.min(axis=-1))
         return gap
 
+    def clearance_at(self, x: float, y: float) -> float:
+        """:meth:`clearance` of one position in plain floats (for one pose per call), m."""
+        cx, cy = self.workspace.center
+        gap = self.free_radius - math.hypot(x - cx, y - cy)
+        for ob in self.obstacles:
+            ox, oy = ob.center
+            gap = min(gap, math.hypot(x - ox, y - oy) - (ob.radius + self.robot_radius))
+        return gap
+
     def is_free(self, p: np.ndarray) -> np.ndarray:
         """Whether the robot disc at ``p`` (shape ``(2,)`` or ``(n, 2)``, m) touches nothing."""
         return self.clearance(p) > 0

@@ -1,4 +1,4 @@
-"""Gymnasium environment: steer the robot on the physics model, one control period per step.
+"""Gymnasium environment: steer the robot on the physics (or its surrogate), a period a step.
 
 Importing this module registers ``StickSlip/Navigate-v0``, so that
 ``gymnasium.make("StickSlip/Navigate-v0", scenario="paper_sim")`` works (or, without the import,
@@ -6,7 +6,9 @@ Importing this module registers ``StickSlip/Navigate-v0``, so that
 is one period of the closed loop stepped by :class:`stickslip_mj.closed_loop.loop.ClosedLoop`,
 the same code that :func:`~stickslip_mj.closed_loop.loop.run_closed_loop` drives with the
 controllers: the waveforms and the physics run in C (``mujoco.batch``), never in a Python loop
-of ``mj_step``. Spaces, reward, termination and cost: docs/env.md.
+of ``mj_step``. With ``model="surrogate"`` the same environment steps the kinematic model with
+the physics-measured e(u) instead (stickslip_mj.env_surrogate.SurrogateLoop), about a thousand
+times faster. Spaces, reward, termination, cost and where the tiers agree: docs/env.md.
 
 gymnasium is an optional dependency (``pip install 'stickslip_mj[rl]'``); the rest of the
 package imports without it.
@@ -40,6 +42,7 @@ from stickslip_mj.closed_loop.episodes import (
 )
 from stickslip_mj.closed_loop.loop import ClosedLoop, ControlInstant, Sensing
 from stickslip_mj.closed_loop.scenario import PhysicsScenario, load_scenario
+from stickslip_mj.env_surrogate import SurrogateLoop
 from stickslip_mj.errors import SimulationError, UserError
 from stickslip_mj.maps.calibration import F_HIGH
 from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, flyback_time
@@ -47,6 +50,7 @@ from stickslip_mj.sweep import MAX_THREADS
 from stickslip_mj.viz.render import MAX_SIZE
 
 ENV_ID = "StickSlip/Navigate-v0"
+MODELS = ("physics", "surrogate")
 ACTIONS = ("velocity", "drive")
 SENSING = ("true", "camera")
 START_OPTIONS = ("random", "scenario")
@@ -55,9 +59,13 @@ PROGRESS_UNIT = 1e-3  # m
 
 
 class NavigateEnv(gymnasium.Env):
-    """Navigate the stick-slip robot to the scenario's goal on the MuJoCo physics.
+    """Navigate the stick-slip robot to the scenario's goal on the physics (or its surrogate).
 
     Args:
+        model: ``"physics"``: MuJoCo, a period of the closed loop a step; ``"surrogate"``: the
+            kinematic model with the preset's physics-measured e(u) (stickslip_mj.env_surrogate;
+            ``action="velocity"``, ``sensing="true"`` and no rendering), the same spaces, reward,
+            termination and reset.
         scenario: a scenario file or the name of a shipped one (``paper_sim``), or a loaded
             :class:`~stickslip_mj.closed_loop.scenario.PhysicsScenario`.
         action: ``"velocity"``: a body velocity in [-1, 1]^3 scaled by u_max (the favoured
@@ -79,17 +87,19 @@ class NavigateEnv(gymnasium.Env):
 
     Raises:
         UserError: an unknown option, a scenario that cannot be used, ``sensing="camera"``
-            with a scenario that has no camera, or ``action="drive"`` with an estimator
-            (which needs the requested velocity).
+            with a scenario that has no camera, ``action="drive"`` with an estimator
+            (which needs the requested velocity), or an option the surrogate does not model.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100.0}
 
     def __init__(self, scenario: str | Path | PhysicsScenario = "paper_sim", *,
+                 model: str = "physics",
                  action: str = "velocity", sensing: str = "true", velocity: bool = False,
                  render_mode: str | None = None, t_end: float | None = None,
                  preset: str | None = None, collision_penalty: float | None = None,
                  width: int = 480, height: int = 480, nthread: int = 1):
+        _choice("model", model, MODELS)
         _choice("action", action, ACTIONS)
         _choice("sensing", sensing, SENSING)
         _flag("velocity", velocity)
@@ -122,7 +132,10 @@ class NavigateEnv(gymnasium.Env):
                                       and t_end >= sc.physics.control_period):
             raise UserError(f"t_end = {t_end!r} s is not accepted; give a finite value of at "
                             f"least one control period, {sc.physics.control_period:g} s")
+        if model == "surrogate":
+            _surrogate_options(action, sensing, render_mode)
         checked_navigation(sc)  # a k with spurious minima is refused before the model is built
+        self.model = model
         self.scenario = sc
         self.action = action
         self.sensing = sensing
@@ -134,8 +147,17 @@ class NavigateEnv(gymnasium.Env):
         self.control_period = settings.control_period
         self.u_max = np.asarray(self.parts.setup.u_max, float)
         drive = drive_map(None, sc, self.parts.built, self.parts.inverse)
-        self.loop = ClosedLoop([self.parts.built], [drive], world=sc.world,
-                               goal=sc.goal, settings=settings, nthread=nthread, record=False)
+        if model == "surrogate":
+            if drive is not self.parts.inverse:
+                raise UserError(f"model='surrogate' models [physics] drive = 'superpose' (the "
+                                f"drive its error maps were measured with); {sc.name!r} drives "
+                                f"with {sc.physics.drive!r}: use model='physics'")
+            self.loop = SurrogateLoop(self.parts.built, self.parts.inverse, world=sc.world,
+                                      settings=settings)
+        else:
+            self.loop = ClosedLoop([self.parts.built], [drive], world=sc.world,
+                                   goal=sc.goal, settings=settings, nthread=nthread,
+                                   record=False)
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.control_period}
         ws = sc.world.workspace
         self.center = np.array([*ws.center, 0.0], float)
@@ -356,14 +378,17 @@ class ControllerPolicy:
     favoured law's hysteresis): call :meth:`reset` with the environment.
 
     Args:
-        env: a ``NavigateEnv`` with ``action="velocity"`` (or a wrapper of one).
+        env: a ``NavigateEnv`` with ``action="velocity"`` (or a wrapper of one), either model.
         kind: the controller.
+        params: fields of the law to set instead (e.g. ``{"a": 2.0, "hysteresis": 1.2}``, the
+            favoured law's saturation constant, 1/m, and hysteresis), checked by the law.
 
     Raises:
-        UserError: an unknown kind or a ``"drive"`` environment.
+        UserError: an unknown kind, field or value, or a ``"drive"`` environment.
     """
 
-    def __init__(self, env: gymnasium.Env, kind: str = "favoured"):
+    def __init__(self, env: gymnasium.Env, kind: str = "favoured", *,
+                 params: dict[str, Any] | None = None):
         base = env.unwrapped
         if not isinstance(base, NavigateEnv) or base.action != "velocity":
             raise UserError("a controller policy needs a NavigateEnv with action='velocity'")
@@ -373,8 +398,15 @@ class ControllerPolicy:
         try:
             (self.controller,) = make_controllers(base.scenario, (kind,), base.u_max,
                                                   base.control_period, built=base.parts.built)
-        except ScenarioError as exc:
-            raise UserError(str(exc)) from None
+            params = dict(params or {})
+            names = {f.name for f in dataclasses.fields(self.controller) if f.init}
+            names -= {"nav", "u_max"}  # the scenario's and the environment's
+            if set(params) - names:
+                raise UserError(f"params {', '.join(map(repr, sorted(set(params) - names)))} "
+                                f"not accepted; the {kind} law's: {', '.join(sorted(names))}")
+            self.controller = dataclasses.replace(self.controller, **params)
+        except (ScenarioError, TypeError, ValueError) as exc:
+            raise UserError(f"{kind} law: {exc}") from None
         self.u_max = base.u_max
         self.center = base.center
         self.previous = -1
@@ -406,6 +438,17 @@ def _whole(what: str, value: object, low: int, high: int, unit: str) -> None:
 def _flag(what: str, value: object) -> None:
     if not isinstance(value, bool | np.bool_):
         raise UserError(f"{what} = {value!r} is not accepted; give True or False")
+
+
+def _surrogate_options(action: str, sensing: str, render_mode: str | None) -> None:
+    """Refuse what the surrogate does not model, in one line naming it."""
+    for name, value, needed, why in (
+            ("action", action, "velocity", "its e(u) is of requested velocities"),
+            ("sensing", sensing, "true", "it has no camera"),
+            ("render_mode", render_mode, None, "it has no scene to render")):
+        if value != needed:
+            raise UserError(f"model='surrogate' takes {name}={needed!r} only ({why}), got "
+                            f"{value!r}; use model='physics'")
 
 
 def _choice(what: str, value: object, accepted: tuple[str, ...]) -> None:

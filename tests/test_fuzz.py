@@ -632,6 +632,7 @@ ENV_KEYWORDS = {
     "preset": ([None, "nominal"], ["bogus", 3, ""]),
     "action": (["velocity", "drive"], ["torque", 1, None]),
     "render_mode": ([None, "rgb_array"], ["human", 1]),
+    "model": (["physics", "surrogate"], ["Physics", "", None, 3]),
 }
 
 

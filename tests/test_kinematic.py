@@ -55,6 +55,20 @@ def test_se2_step_is_the_exact_flow():
                                rtol=0, atol=1e-12)
 
 
+def test_se2_step_one_is_se2_step_for_one_pose():
+    from controllers.se2 import se2_step_one
+
+    rng = np.random.default_rng(1)
+    q = rng.uniform(-1, 1, (50, 3))
+    tw = rng.uniform(-1, 1, (50, 3))
+    tw[:5, 2] = 0.0  # the zero-rotation branch
+    h = 0.3
+    one = np.array([se2_step_one(*qi, *ti, h) for qi, ti in zip(q, tw, strict=True)])
+    # The same closed form, sin(phi)/phi written with math.sin instead of np.sinc: O(1) numbers
+    # agree to a few eps (the differences are rounding, 1e-14 leaves ~50 eps).
+    np.testing.assert_allclose(one, se2_step(q, tw, h), rtol=0, atol=1e-14)
+
+
 def run(kind, seed=0, t_end=30.0, error=None):
     return simulate(SCEN.world, NAV, SCEN.make_controller(kind, NAV),
                     SCEN.error_model() if error is None else error,

@@ -42,6 +42,15 @@ def test_clearance_closed_form():
     assert w.clearance(np.array([-0.04, 0.0])) == pytest.approx(0.008, abs=1e-15)
 
 
+def test_clearance_at_is_clearance_of_one_position():
+    w = load_scenario(PAPER).world
+    p = np.random.default_rng(0).uniform(-0.07, 0.07, (200, 2))
+    one = np.array([w.clearance_at(x, y) for x, y in p])
+    # math.hypot against np.linalg.norm on gaps of at most ~0.1 m: both are within 2 ulp
+    # (1.4e-17 m each) of the exact distance; 1e-16 m leaves a few ulp more.
+    np.testing.assert_allclose(one, w.clearance(p), rtol=0, atol=1e-16)
+
+
 def _with(mutate):
     d = paper_dict()
     mutate(d)

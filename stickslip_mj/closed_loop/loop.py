@@ -50,6 +50,11 @@ class LoopSettings:
     t_end: float = 20.0
     record_every: int = 50
 
+    @property
+    def periods(self) -> int:
+        """Control periods of an episode: t_end rounded up to whole periods."""
+        return int(math.ceil(self.t_end / self.control_period - 1e-9))
+
 
 @dataclass(frozen=True)
 class LoopResult:
@@ -353,7 +358,7 @@ class ClosedLoop:
         if self.steps % settings.record_every or \
                 abs(self.steps * self.dt - settings.control_period) > 1e-12:
             raise ValueError("control_period must be a multiple of record_every timesteps")
-        self.periods = int(math.ceil(settings.t_end / settings.control_period - 1e-9))
+        self.periods = settings.periods
         slots = [(s, k, m.robots[k].preset) for s, m in enumerate(self.models)
                  for k in range(self.nrobot)]
         self._sim = np.array([s for s, _, _ in slots])

@@ -246,6 +246,8 @@ class InverseMap:
         self.calibration = calibration
         self.provenance = dict(provenance)
         self.halves = tuple(_half_map(calibration, h) for h in range(6))
+        self._u_limits = np.array([min(self.half(a, 1).s_max, self.half(a, -1).s_max)
+                                   for a in AXIS_ORDER])
 
     def half(self, axis: Axis, sign: int) -> HalfMap:
         """The map of one half-direction."""
@@ -254,7 +256,15 @@ class InverseMap:
     @property
     def u_limits(self) -> np.ndarray:
         """Largest calibrated |u| per axis (both signs calibrated), (3,), m/s, m/s, rad/s."""
-        return np.array([min(self.half(a, 1).s_max, self.half(a, -1).s_max) for a in AXIS_ORDER])
+        return self._u_limits.copy()
+
+    def saturate(self, u: np.ndarray) -> np.ndarray:
+        """The request with each component clipped to ``u_limits`` (as ``commands`` saturates).
+
+        The environment's surrogate tier (stickslip_mj.env_surrogate) moves by the saturated u
+        as the physics is driven with it.
+        """
+        return np.clip(u, -self._u_limits, self._u_limits)
 
     @property
     def mode_switch(self) -> np.ndarray:
@@ -287,7 +297,7 @@ class InverseMap:
             raise UserError(f"requested velocity {u.tolist()!r} is not 3 finite numbers")
         lim = self.u_limits
         if saturate:
-            u = np.clip(u, -lim, lim)
+            u = self.saturate(u)
         elif np.any(np.abs(u) > lim * (1 + 1e-12)):
             j = int(np.argmax(np.abs(u) / lim))
             raise UserError(f"requested u_{AXIS_ORDER[j].value} = {u[j]:.6g} is beyond the "

@@ -18,10 +18,17 @@ term vanishes, so model (2) sees exactly the measured sweep; on a measured plane
 that plane; three-way interactions (all three components non-zero) are neglected. A plane not
 given contributes no interaction. Requests beyond the measured range are held at its edge (no
 extrapolation).
+
+:class:`SurrogateTable` is the same e(u) for one request at a time in plain floats (the
+environment's surrogate tier steps one request per call, where numpy's per-call cost would
+dominate): every term above is piecewise linear in each component between the nodes of the
+axis sweeps and the plane grids, so e(u) is exactly trilinear on the product of those nodes, and
+the table holds e(u) at every node.
 """
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from collections.abc import Sequence
 
 import numpy as np
@@ -106,3 +113,82 @@ class SurrogateError:
             z0 = np.clip(np.zeros((1, 2)), lo, hi)
             out += interp(pa) - interp(za) - interp(zb) + interp(z0)
         return out.reshape(u.shape)
+
+
+# Nodes of one axis closer than this share of its span are one node (the grids' zeros are
+# stored as -3.5e-18 or -4.4e-16 beside the axis sweep's exact 0): e(u) moves by at most its
+# slope times the gap there, 1e-12 of the span's change.
+_NODE_GAP = 1e-12
+
+
+class SurrogateTable:
+    """:class:`SurrogateError`'s e(u) tabulated where it is exactly trilinear, for one request.
+
+    Args:
+        surrogate: the e(u).
+        limits: the largest |u| per axis that will be asked, (3,) (e.g. the inverse map's
+            ``u_limits``): the nodes reach them, and beyond the outer nodes e(u) is constant
+            (held at the maps' edges), so a request outside is clipped to them.
+    """
+
+    def __init__(self, surrogate: SurrogateError, limits: np.ndarray):
+        nodes = [[-float(v), float(v)] for v in np.asarray(limits, float)]
+        for j, (uj, _) in enumerate(surrogate._axis):
+            nodes[j] += uj.tolist()
+        for m in surrogate.maps:
+            ia, ib = (AXIS_ORDER.index(a) for a in m.axes)
+            nodes[ia] += m.grid_a.tolist()
+            nodes[ib] += m.grid_b.tolist()
+        self.grids = tuple(_merged(n) for n in nodes)
+        mesh = np.stack(np.meshgrid(*self.grids, indexing="ij"), axis=-1)
+        values = surrogate(mesh.reshape(-1, 3))
+        self.values = values.reshape(*mesh.shape)
+        self._grids = [g.tolist() for g in self.grids]
+        self._flat = values.reshape(-1).tolist()
+        ny, nz = len(self.grids[1]), len(self.grids[2])
+        self._strides = (ny * nz * 3, nz * 3, 3)
+
+    def at(self, u0: float, u1: float, u2: float) -> tuple[float, float, float]:
+        """e(u) for one request u = (u0, u1, u2), body frame, SI."""
+        (i, ti), (j, tj), (k, tk) = (_cell(g, v) for g, v in
+                                     zip(self._grids, (u0, u1, u2), strict=True))
+        sx, sy, _ = self._strides
+        c = self._flat
+        e0 = e1 = e2 = 0.0
+        for di, wi in ((0, 1.0 - ti), (sx, ti)):
+            if wi == 0.0:
+                continue
+            for dj, wj in ((0, 1.0 - tj), (sy, tj)):
+                wij = wi * wj
+                if wij == 0.0:
+                    continue
+                for dk, wk in ((0, 1.0 - tk), (3, tk)):
+                    w = wij * wk
+                    if w == 0.0:
+                        continue
+                    b = i * sx + j * sy + k * 3 + di + dj + dk
+                    e0 += w * c[b]
+                    e1 += w * c[b + 1]
+                    e2 += w * c[b + 2]
+        return e0, e1, e2
+
+
+def _merged(values: list[float]) -> np.ndarray:
+    """Sorted distinct nodes, those within _NODE_GAP of the span of the previous merged."""
+    v = np.unique(np.asarray(values, float))
+    keep = [v[0]]
+    for x in v[1:]:
+        if x - keep[-1] > _NODE_GAP * (v[-1] - v[0]):
+            keep.append(x)
+    return np.array(keep)
+
+
+def _cell(grid: list[float], v: float) -> tuple[int, float]:
+    """The cell of ``grid`` holding v (clipped to the grid) and v's share across it."""
+    n = len(grid)
+    if v <= grid[0]:
+        return 0, 0.0
+    if v >= grid[-1]:
+        return n - 2, 1.0
+    i = min(bisect_right(grid, v) - 1, n - 2)
+    return i, (v - grid[i]) / (grid[i + 1] - grid[i])
