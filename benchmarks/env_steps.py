@@ -9,12 +9,25 @@ include the episode's start (the loop builds its batch, the environment resets i
 loop's results; neither includes compiling the model. A random policy's steps are timed too:
 another motion, so another cost of the physics, not an overhead.
 
+**Surrogate against physics** (``model="surrogate"``): the two tiers from the same start with the
+same favoured ControllerPolicy, interleaved: each physics step is followed by a burst of
+``--burst`` surrogate steps (an episode that ends is reset, untimed), so both see the same load.
+``env.step`` alone is timed on both (the policy's call, the same on both tiers, is timed apart:
+on the surrogate it costs more than the step). The ratio is of the medians per step.
+
+**Vector environments**: ``gymnasium.vector.SyncVectorEnv`` and ``AsyncVectorEnv`` (spawn) of
+two copies of each tier, random actions, autoreset; env steps per second over ``--vector-steps``
+vector steps (the physics: a tenth of them), after the reset.
+
     python benchmarks/env_steps.py [--scenario physics_short] [--t-end S] [--repeats N]
+        [--burst N] [--vector-steps N] [--skip-loop]
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
+import os
 import statistics
 import time
 
@@ -69,13 +82,97 @@ def time_random(env, seed: int) -> tuple[float, int]:
     return time.perf_counter() - t, steps
 
 
+def tiers_side_by_side(sc, t_end: float, burst: int) -> dict:
+    """Physics and surrogate env.step from the same start with the same policy, interleaved."""
+    kw = dict(scenario=sc, t_end=t_end)
+    phy = gymnasium.make(ENV_ID, model="physics", nthread=1, **kw)
+    sur = gymnasium.make(ENV_ID, model="surrogate", **kw)
+    pols = {"physics": ControllerPolicy(phy), "surrogate": ControllerPolicy(sur)}
+    obs = {}
+    for name, env in (("physics", phy), ("surrogate", sur)):
+        pols[name].reset()
+        obs[name] = env.reset(options={"start": "scenario"})[0]
+    step_s = {"physics": [], "surrogate": []}
+    policy_s = []
+    done = False
+    while not done:
+        a = pols["physics"](obs["physics"])
+        t = time.perf_counter()
+        obs["physics"], _, term, trunc, _ = phy.step(a)
+        step_s["physics"].append(time.perf_counter() - t)
+        done = term or trunc
+        for _ in range(burst):
+            t = time.perf_counter()
+            a = pols["surrogate"](obs["surrogate"])
+            t1 = time.perf_counter()
+            obs["surrogate"], _, term_s, trunc_s, _ = sur.step(a)
+            t2 = time.perf_counter()
+            policy_s.append(t1 - t)
+            step_s["surrogate"].append(t2 - t1)
+            if term_s or trunc_s:
+                pols["surrogate"].reset()
+                obs["surrogate"] = sur.reset(options={"start": "scenario"})[0]
+    phy.close()
+    sur.close()
+    return dict(physics=statistics.median(step_s["physics"]),
+                surrogate=statistics.median(step_s["surrogate"]),
+                policy=statistics.median(policy_s), n_physics=len(step_s["physics"]),
+                n_surrogate=len(step_s["surrogate"]))
+
+
+def vector_throughput(sc_name: str, model: str, kind: str, steps: int, t_end: float) -> float:
+    """Env steps per second of a 2-copy vector env (random actions, autoreset)."""
+    fn = functools.partial(gymnasium.make, f"stickslip_mj.env:{ENV_ID}", scenario=sc_name,
+                           model=model, t_end=t_end)
+    venv = (gymnasium.vector.SyncVectorEnv([fn, fn]) if kind == "sync" else
+            gymnasium.vector.AsyncVectorEnv([fn, fn], context="spawn"))
+    try:
+        venv.action_space.seed(0)
+        venv.reset(seed=[0, 1])
+        actions = [venv.action_space.sample() for _ in range(steps)]
+        t = time.perf_counter()
+        for a in actions:
+            venv.step(a)
+        wall = time.perf_counter() - t
+    finally:
+        venv.close()
+    return 2 * steps / wall
+
+
+def print_tiers(sc, burst: int, t_end: float, vector_steps: int) -> None:
+    r = tiers_side_by_side(sc, t_end, burst)
+    print(f"\n{sc.name}: surrogate against physics, the same favoured ControllerPolicy from the "
+          f"scenario's start, interleaved ({r['n_physics']} physics steps, {r['n_surrogate']} "
+          f"surrogate steps in bursts of {burst}), medians")
+    print(f"{'model':>10s} | {'env.step ms':>11s} | {'steps/s':>9s}")
+    for name in ("physics", "surrogate"):
+        print(f"{name:>10s} | {r[name] * 1e3:11.4f} | {1 / r[name]:9.0f}")
+    print(f"surrogate step / physics step: 1 / {r['physics'] / r['surrogate']:.0f}; the policy's "
+          f"call (the same on both tiers) {r['policy'] * 1e3:.4f} ms")
+    print(f"\nvector environments, 2 copies, random actions, t_end {t_end:g} s (autoreset), "
+          f"this machine's {os.cpu_count()} cores")
+    print(f"{'model':>10s} | {'vector':>6s} | {'vector steps':>12s} | {'env steps/s':>11s}")
+    for model in ("physics", "surrogate"):
+        n = max(2, vector_steps // 10) if model == "physics" else vector_steps
+        for kind in ("sync", "async"):
+            rate = vector_throughput(sc.name, model, kind, n, t_end)
+            print(f"{model:>10s} | {kind:>6s} | {n:12d} | {rate:11.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="physics_short")
     ap.add_argument("--t-end", type=float, default=0.5)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--burst", type=int, default=50)
+    ap.add_argument("--vector-steps", type=int, default=200)
+    ap.add_argument("--skip-loop", action="store_true",
+                    help="only the surrogate and vector sections")
     args = ap.parse_args()
     sc = load_scenario(args.scenario)
+    if args.skip_loop:
+        print_tiers(sc, args.burst, args.t_end, args.vector_steps)
+        return
     parts = physics_parts(sc, t_end=args.t_end)
     env = gymnasium.make(ENV_ID, scenario=sc, t_end=args.t_end, nthread=1)
     policy = ControllerPolicy(env, "favoured")
@@ -102,6 +199,7 @@ def main() -> None:
               f"{period / per:5.3f}")
     print(f"environment overhead over the loop (favoured, medians): {env_m / loop_m - 1:+.1%}; "
           f"spread of the loop's repeats {min(loop_s) * 1e3:.1f}-{max(loop_s) * 1e3:.1f} ms")
+    print_tiers(sc, args.burst, args.t_end, args.vector_steps)
 
 
 if __name__ == "__main__":
