@@ -107,17 +107,23 @@ def test_vector_env_of_two_copies_runs():
         venv.close()
 
 
-def test_collision_terminates_with_the_penalty():
+# Termination, collision and reward are the environment's on both tiers (model="surrogate":
+# tests/test_env_surrogate.py); these tests run on both.
+MODELS = pytest.mark.parametrize("model", E.MODELS)
+
+
+@MODELS
+def test_collision_terminates_with_the_penalty(model):
     # physics_short's obstacle: centre (20, 10) mm, radius 3 mm. The start is 0.1 mm outside
     # the inflated obstacle (world robot radius 14 mm), so the 13 mm bumper is 1.1 mm from it;
-    # full speed along +x (about 24 mm/s, 0.24 mm a period) touches it within ~5 periods.
-    env = make(t_end=0.2)
+    # full speed along +x (about 25 mm/s, 0.25 mm a period) touches it within ~5 periods.
+    env = make(t_end=0.2, model=model)
     obs, info = env.reset(options={"start": [0.020 - 0.003 - 0.0141, 0.010, 0.0]})
-    for _ in range(20):
+    steps, term, trunc = 0, False, False
+    while not (term or trunc) and steps < 20:
         obs, reward, term, trunc, info = env.step(np.array([1.0, 0.0, 0.0]))
-        if term or trunc:
-            break
-    assert term and info["collided"]
+        steps += 1
+    assert term and info["collided"] and steps <= 6
     penalty = env.unwrapped.collision_penalty
     assert penalty == 120.0  # the workspace diameter in mm
     assert reward < -penalty + 1.0  # a period's progress is well under 1 mm
@@ -126,8 +132,9 @@ def test_collision_terminates_with_the_penalty():
     env.close()
 
 
-def test_reaching_the_goal_terminates_and_is_rewarded():
-    env = make(t_end=0.2)
+@MODELS
+def test_reaching_the_goal_terminates_and_is_rewarded(model):
+    env = make(t_end=0.2, model=model)
     policy = E.ControllerPolicy(env)
     obs, info = env.reset(options={"start": [0.0004, 0.0, 0.0]})
     d0, total = info["distance"], 0.0

@@ -1,5 +1,6 @@
-"""The environment's surrogate tier (model="surrogate"): the physics tier's spaces, reward and
-termination, seeding, its keyword checks, the kinematic step in closed form, and vector copies."""
+"""The environment's surrogate tier (model="surrogate"): the physics tier's spaces, seeding, its
+keyword checks, the kinematic step in closed form, and vector copies. Reaching the goal and the
+bumper's collision, with their rewards, are tested on both tiers in tests/test_env.py."""
 
 from __future__ import annotations
 
@@ -49,19 +50,18 @@ def test_checker_passes_and_the_spaces_are_the_physics_tiers():
 def test_same_seed_same_bits_and_another_seed_another_episode():
     env = make(velocity=True)
 
-    def episode(seed):
+    def trajectory(seed):
+        """Observations, rewards and true poses of a random policy's 5 steps, (6, 14)."""
         env.action_space.seed(seed)
-        obs, info = env.reset(seed=seed)
-        out = [obs, info["pose"]]
-        for _ in range(5):
-            obs, r, term, trunc, info = env.step(env.action_space.sample())
-            out += [obs, np.array(r), info["pose"], info["u"]]
-        return out
+        rows = [np.concatenate([*env.reset(seed=seed)[:1], [0.0], np.zeros(3), np.zeros(3)])]
+        for action in [env.action_space.sample() for _ in range(5)]:
+            obs, r, _, _, info = env.step(action)
+            rows.append(np.concatenate([obs, [r], info["pose"], info["u"]]))
+        return np.array(rows)
 
-    a, b, c = episode(5), episode(5), episode(6)
-    for x, y in zip(a, b, strict=True):
-        np.testing.assert_array_equal(x, y)
-    assert not np.array_equal(a[1], c[1])
+    first = trajectory(5)
+    np.testing.assert_array_equal(first, trajectory(5))
+    assert not np.array_equal(first[0], trajectory(6)[0])  # another random start
 
 
 def test_one_step_is_u_plus_e_of_u_held_for_a_period_in_closed_form():
@@ -100,35 +100,6 @@ def test_the_table_is_the_surrogate_to_rounding():
     # of 8 stored values differs (~1e-16 relative); a wrong cell or weight errs by the map's
     # variation over a cell, ~1e-2 relative.
     assert np.all(np.abs(got - ref).max(axis=0) <= 1e-12 * np.abs(ref).max(axis=0))
-
-
-def test_reaching_the_goal_terminates_and_is_rewarded():
-    env = make()
-    policy = E.ControllerPolicy(env)
-    obs, info = env.reset(options={"start": [0.0004, 0.0, 0.0]})
-    d0, total = info["distance"], 0.0
-    for _ in range(20):
-        obs, reward, term, trunc, info = env.step(policy(obs))
-        total += reward
-        if term or trunc:
-            break
-    assert term and not info["collided"] and info["distance"] <= 1e-4
-    assert total == pytest.approx((d0 - info["distance"]) / 1e-3, rel=1e-9)
-
-
-def test_the_bumper_collides_with_the_penalty():
-    # As on the physics (test_env): the 13 mm bumper starts 1.1 mm from the obstacle; at
-    # about 25 mm/s along +x (0.25 mm a period) it touches in the 5th period.
-    env = make()
-    env.reset(options={"start": [0.020 - 0.003 - 0.0141, 0.010, 0.0]})
-    steps, term, trunc = 0, False, False
-    while not (term or trunc) and steps < 20:
-        obs, reward, term, trunc, info = env.step(np.array([1.0, 0.0, 0.0]))
-        steps += 1
-    assert term and info["collided"] and 4 <= steps <= 6
-    assert reward < -env.unwrapped.collision_penalty + 1.0
-    with pytest.raises(UserError, match="call reset"):
-        env.step(np.zeros(3))
 
 
 @pytest.mark.parametrize("kw,needle", [
