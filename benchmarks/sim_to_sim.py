@@ -8,9 +8,11 @@
    (the same starts): return (the progress in mm, less the penalties) and time to 100 um.
 3. **One-period agreement**: at every period of the physics episodes (and of a random policy's
    episode, for mixed requests) the surrogate's prediction from the same pose and request
-   against what the physics did, split by what the period was: the first two periods after a
-   change of axis, steady motion along an axis above or below the mode switch (stepping or
-   scanning), and mixed requests.
+   against what the physics did, split by what the period was: 0-1, 2-4 or 5-9 periods after a
+   change of axis, steady motion (10 periods or more on one axis) above or below the mode switch
+   (stepping or scanning), and a random policy's periods (a new mixed request each); and over
+   windows of ``--window`` steady periods (the surrogate stepped open loop with the physics'
+   requests from the window's first pose).
 
 Starts are drawn uniformly from an annulus of ``--near``-``--far`` m about the goal in the free set
 (the bumper's margin kept), headings within +-0.5 rad, from ``--seed``.
@@ -36,7 +38,7 @@ from controllers.se2 import se2_step_one
 from stickslip_mj.closed_loop.scenario import load_scenario
 from stickslip_mj.env import ENV_ID, ControllerPolicy
 
-A_FACTORS = (0.25, 0.5, 1.0, 2.0)
+A_FACTORS = (0.125, 0.25, 0.5, 1.0, 2.0)
 HYSTERESES = (1.0, 1.5, 3.0)
 
 
@@ -86,25 +88,52 @@ def search(env, sc, train: np.ndarray, base_a: float) -> tuple[dict, list]:
     return best, rows
 
 
-def agreement(sur, periods: list, mode_switch: np.ndarray, T: float) -> dict:
-    """RMS and worst |predicted - performed| position per period, um, by kind of period."""
-    kinds: dict[str, list] = {}
-    for k, (pose, u, j, previous, after) in enumerate(periods):
+BUCKETS = ((0, 1), (2, 4), (5, 9))
+"""Periods since the last change of axis (0: the period of the change) told apart."""
+STEADY = 10
+"""Periods after a change of axis from which a period counts as steady."""
+
+
+def labels_of(ep: list, mode_switch: np.ndarray) -> list[str]:
+    """What each period of an episode was: held, mixed, how long after an axis change, steady."""
+    out, since = [], 0
+    for k, (_, u, j, previous, _) in enumerate(ep):
+        since = 0 if (k == 0 or j != previous) else since + 1
         if not np.any(u):
-            continue
-        v = sur.loop.velocity(u)
-        x, y, _ = se2_step_one(*pose.tolist(), *v.tolist(), T)
-        err = math.hypot(x - after[0], y - after[1])
-        moved = math.hypot(*(after[:2] - pose[:2]))
-        if np.count_nonzero(u) > 1:
-            kind = "mixed request"
-        elif j != previous or (k >= 1 and periods[k - 1][3] != periods[k - 1][2]):
-            kind = "first 2 periods on a new axis"
-        elif np.max(np.abs(u) / mode_switch) >= 1:
-            kind = "steady, stepping"
+            out.append("held")
+        elif np.count_nonzero(u) > 1:
+            out.append("random policy: a new mixed request each")
+        elif since >= STEADY:
+            mode = "stepping" if np.max(np.abs(u) / mode_switch) >= 1 else "scanning"
+            out.append(f"steady ({STEADY}+ periods on the axis), {mode}")
         else:
-            kind = "steady, scanning (below the mode switch)"
-        kinds.setdefault(kind, []).append((err, moved))
+            lo, hi = next(bk for bk in BUCKETS if bk[0] <= since <= bk[1])
+            out.append(f"{lo}-{hi} periods after an axis change")
+    return out
+
+
+def agreement(sur, episodes: list, mode_switch: np.ndarray, T: float, window: int) -> dict:
+    """RMS and worst |predicted - performed| position, um, by kind of period or window."""
+    kinds: dict[str, list] = {}
+    for ep in episodes:
+        labels = labels_of(ep, mode_switch)
+        steady = f"steady ({STEADY}+ periods on the axis), stepping"
+        for k, (pose, u, _, _, after) in enumerate(ep):
+            if labels[k] == "held":
+                continue
+            x, y, _ = se2_step_one(*pose.tolist(), *sur.loop.velocity(u).tolist(), T)
+            kinds.setdefault(labels[k], []).append(
+                (math.hypot(x - after[0], y - after[1]), math.hypot(*(after[:2] - pose[:2]))))
+        for k in range(0, len(ep) - window + 1, window):  # windows that do not overlap
+            if any(lab != steady for lab in labels[k:k + window]) or \
+                    len({ep[m][2] for m in range(k, k + window)}) > 1:
+                continue
+            q = ep[k][0].tolist()
+            for m in range(k, k + window):
+                q = list(se2_step_one(*q, *sur.loop.velocity(ep[m][1]).tolist(), T))
+            end, start = ep[k + window - 1][4], ep[k][0]
+            kinds.setdefault(f"{window} steady stepping periods, open loop", []).append(
+                (math.hypot(q[0] - end[0], q[1] - end[1]), math.hypot(*(end[:2] - start[:2]))))
     out = {}
     for kind, vals in sorted(kinds.items()):
         e = np.array(vals)
@@ -128,6 +157,7 @@ def main() -> None:
     ap.add_argument("--near", type=float, default=0.004)
     ap.add_argument("--far", type=float, default=0.012)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--window", type=int, default=10)
     ap.add_argument("--json", default=None, help="also write the numbers to this file")
     args = ap.parse_args()
     sc = load_scenario(args.scenario)
@@ -152,18 +182,20 @@ def main() -> None:
     print(f"set-up law a = {base_params['a']:.4g} /m, h = {base_params['hysteresis']:g}; tuned "
           f"a = {best['params']['a']:.4g} /m, h = {best['params']['hysteresis']:g}")
     phy = gymnasium.make(ENV_ID, model="physics", nthread=1, **kw).unwrapped
-    table, periods = [], []
+    table, episodes = [], []
     for name, params in (("set-up", base_params), ("tuned", best["params"])):
         for tier, env in (("surrogate", sur), ("physics", phy)):
             pol = ControllerPolicy(env, params=params)
             t0 = time.perf_counter()
             for i, q in enumerate(test):
-                e = episode(env, pol, q, periods if tier == "physics" else None)
+                episodes.append([])
+                e = episode(env, pol, q, episodes[-1] if tier == "physics" else None)
                 table.append(dict(law=name, tier=tier, start=i, **e))
             print(f"  {name} on {tier}: {time.perf_counter() - t0:.1f} s wall", flush=True)
-    random_periods: list = []
+    episodes = [ep for ep in episodes if ep]
+    episodes.append([])
     phy.action_space.seed(args.seed)
-    episode(phy, None, test[0], random_periods)
+    episode(phy, None, test[0], episodes[-1])
     print(f"\nevaluation from {len(test)} other starts (return: progress in mm less penalties; "
           f"time to 100 um, s, '-' not reached by t_end)")
     print(f"{'law':>7s} | {'start':>5s} | {'surrogate return':>16s} | {'physics return':>14s} | "
@@ -174,15 +206,24 @@ def main() -> None:
                          and r["start"] == i) for tier in ("surrogate", "physics"))
             print(f"{name:>7s} | {i:5d} | {s['ret']:16.3f} | {p['ret']:14.3f} | "
                   f"{fmt(s['reached']):>14s} | {fmt(p['reached']):>12s}")
+    for name in ("set-up", "tuned"):
+        line = []
+        for tier in ("surrogate", "physics"):
+            rows_t = [r for r in table if r["law"] == name and r["tier"] == tier]
+            times = [r["reached"] for r in rows_t if r["reached"] is not None]
+            line.append(f"{tier} {statistics.mean(r['ret'] for r in rows_t):.3f} mm, "
+                        f"{statistics.mean(times) if times else math.nan:.3f} s "
+                        f"({len(times)}/{len(rows_t)} reached)")
+        print(f"{name:>7s} mean return, time to 100 um: " + "; ".join(line))
     T = sur.control_period
-    agree = agreement(sur, periods + random_periods, sur.parts.inverse.mode_switch, T)
+    agree = agreement(sur, episodes, sur.parts.inverse.mode_switch, T, args.window)
     print("\none-period agreement on the physics episodes above (and one random-policy episode):"
           "\nthe surrogate's step from the physics' pose and request against the physics' step")
-    print(f"{'period':>42s} | {'periods':>7s} | {'RMS error um':>12s} | {'worst um':>8s} | "
-          f"{'RMS err / RMS step':>18s}")
+    print(f"{'period':>45s} | {'count':>5s} | {'RMS error um':>12s} | {'worst um':>8s} | "
+          f"{'RMS err / RMS motion':>20s}")
     for kind, a in agree.items():
-        print(f"{kind:>42s} | {a['periods']:7d} | {a['rms_um']:12.2f} | {a['worst_um']:8.2f} | "
-              f"{a['share']:18.3f}")
+        print(f"{kind:>45s} | {a['periods']:5d} | {a['rms_um']:12.2f} | {a['worst_um']:8.2f} | "
+              f"{a['share']:20.3f}")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(dict(search=rows, best=best, evaluation=table, agreement=agree), f,

@@ -116,14 +116,16 @@ MODELS = pytest.mark.parametrize("model", E.MODELS)
 def test_collision_terminates_with_the_penalty(model):
     # physics_short's obstacle: centre (20, 10) mm, radius 3 mm. The start is 0.1 mm outside
     # the inflated obstacle (world robot radius 14 mm), so the 13 mm bumper is 1.1 mm from it;
-    # full speed along +x (about 25 mm/s, 0.25 mm a period) touches it within ~5 periods.
+    # full speed along +x (25.4 mm/s, 0.254 mm a period) touches it in the 5th period
+    # (4.33 periods of motion, read at the periods' ends on the surrogate, which is at speed at
+    # once); the physics needs about 19 ms (mu g) to reach speed from rest: up to 2 more.
     env = make(t_end=0.2, model=model)
     obs, info = env.reset(options={"start": [0.020 - 0.003 - 0.0141, 0.010, 0.0]})
     steps, term, trunc = 0, False, False
     while not (term or trunc) and steps < 20:
         obs, reward, term, trunc, info = env.step(np.array([1.0, 0.0, 0.0]))
         steps += 1
-    assert term and info["collided"] and steps <= 6
+    assert term and info["collided"] and (steps == 5 if model == "surrogate" else steps <= 7)
     penalty = env.unwrapped.collision_penalty
     assert penalty == 120.0  # the workspace diameter in mm
     assert reward < -penalty + 1.0  # a period's progress is well under 1 mm
