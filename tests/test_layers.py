@@ -26,7 +26,7 @@ LAYERS = {
     "maps": 2, "validation": 2,
     "viz": 3,
     "closed_loop": 4,
-    "study": 5, "env": 5,
+    "study": 5, "env": 5, "env_surrogate": 5,
     "commands": 6, "cli": 6, "__init__": 6,
 }
 
