@@ -7,8 +7,8 @@ is one period of the closed loop stepped by :class:`stickslip_mj.closed_loop.loo
 the same code that :func:`~stickslip_mj.closed_loop.loop.run_closed_loop` drives with the
 controllers: the waveforms and the physics run in C (``mujoco.batch``), never in a Python loop
 of ``mj_step``. With ``model="surrogate"`` the same environment steps the kinematic model with
-the physics-measured e(u) instead (stickslip_mj.env_surrogate.SurrogateLoop), about a thousand
-times faster. Spaces, reward, termination, cost and where the tiers agree: docs/env.md.
+the physics-measured e(u) instead (stickslip_mj.env_surrogate.SurrogateLoop), thousands of
+times faster a step. Spaces, reward, termination, cost and where the tiers agree: docs/env.md.
 
 gymnasium is an optional dependency (``pip install 'stickslip_mj[rl]'``); the rest of the
 package imports without it.
