@@ -145,6 +145,11 @@ def test_load_refuses_foreign_and_broken_files(tmp_path, built):
                                                    + 1))
     with pytest.raises(UserError, match="other numerical settings"):
         InverseMap.load(path, other)
+    # The shipped maps predate the recorded solver (Newton then, params.NUMERICS_BEFORE_RECORDED):
+    # they load on the default, and are refused for another solver.
+    assert "solver" not in InverseMap.load(path, built).provenance["numerics"]
+    with pytest.raises(UserError, match="other numerical settings"):
+        InverseMap.load(path, build_model(built.preset.with_numerics(solver="PGS")))
     with pytest.raises(UserError, match="does not exist"):
         InverseMap.load(tmp_path / "none.npz", built)
     bad = tmp_path / "bad.npz"

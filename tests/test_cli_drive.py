@@ -45,6 +45,7 @@ def test_json_summary_and_trajectory(tmp_path, capsys):
     (["--set", "robot.tube.bogus=1"], "no settable field 'bogus'"),
     (["--set", "robot.friction"], "give FIELD=VALUE"),
     (["--set", "numerics.integrator=Leapfrog"], "implicitfast, Euler"),
+    (["--set", "numerics.solver=Dantzig"], "Newton, CG, PGS"),
 ])
 def test_bad_input_is_one_line_and_nonzero(args, needle, tmp_path):
     base = {"--axis": "x", "--frequency": "500", "--amplitude": "100", "--duration": "0.01",

@@ -90,7 +90,7 @@ def test_xml_values_are_the_derived_parameters(nominal):
                   "pair_solimp", "pair_friction"):
         np.testing.assert_allclose(getattr(built, field), getattr(xml, field), rtol=1e-5,
                                    atol=1e-9, err_msg=field)
-    for field in ("timestep", "impratio", "noslip_iterations", "tolerance", "cone"):
+    for field in ("timestep", "impratio", "noslip_iterations", "tolerance", "cone", "solver"):
         assert getattr(built.opt, field) == getattr(xml.opt, field), field
 
 

@@ -58,7 +58,7 @@ from stickslip_mj.maps.measure import Measured, Timing, measure
 from stickslip_mj.maps.provenance import check_provenance, made_on
 from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, validate_stepping
 from stickslip_mj.physics.model import BuiltModel
-from stickslip_mj.physics.params import INTEGRATORS
+from stickslip_mj.physics.params import INTEGRATORS, SOLVERS
 
 FORMAT = "stickslip_mj.inverse_map"
 VERSION = 1
@@ -361,6 +361,8 @@ NUMERICS = Section("numerics", (
     Num("tolerance", 0, None),
     Num("iterations", 1, None, integer=True),
     Text("integrator", choices=INTEGRATORS),
+    # Maps made before the solver was recorded lack it (params.NUMERICS_BEFORE_RECORDED).
+    Text("solver", choices=SOLVERS, required=False),
 ))
 # The measurement timing (maps.measure.Timing) as a map records it.
 TIMING = Section("timing", (Num("soft_start", 0, TIME_MAX, "s"), Num("settle", 0, TIME_MAX, "s"),

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 from stickslip_mj import engine
 from stickslip_mj.errors import UserError
+from stickslip_mj.physics.params import NUMERICS_BEFORE_RECORDED
 
 if TYPE_CHECKING:
     from stickslip_mj.physics.model import BuiltModel
@@ -62,7 +63,9 @@ def check_provenance(provenance: Mapping[str, Any], built: BuiltModel, *, what: 
         raise UserError(f"{what} {path} was {made} on model files "
                         f"{str(provenance.get('model_hash'))[:12]}, these are "
                         f"{built.model_hash[:12]}; {fix}")
-    if "numerics" in provenance and provenance["numerics"] != dataclasses.asdict(p.numerics):
+    # A field the record predates was at its value of the time (params.NUMERICS_BEFORE_RECORDED).
+    if "numerics" in provenance and {**NUMERICS_BEFORE_RECORDED, **provenance["numerics"]
+                                     } != dataclasses.asdict(p.numerics):
         raise UserError(f"{what} {path} was {made} with other numerical settings "
                         f"({provenance['numerics']!r}); {fix}")
     engine.warn_if_foreign(provenance.get(engine.FIELD), what=what, path=path, fix=fix)

@@ -185,6 +185,7 @@ def apply_numerics(spec: mujoco.MjSpec, preset: Preset) -> None:
     opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     # Numerics.integrator is one of params.INTEGRATORS, MuJoCo's names (validated).
     opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{num.integrator.upper()}")
+    opt.solver = getattr(mujoco.mjtSolver, f"mjSOL_{num.solver.upper()}")  # params.SOLVERS
     _element(spec.geom, "geom", "plate").solimp = _solimp(preset)
 
 

@@ -350,6 +350,7 @@ class Numerics:
         tolerance: constraint-solver tolerance.
         iterations: largest number of solver iterations.
         integrator: MuJoCo integrator name (``implicitfast``, ``Euler``, ``implicit``, ``RK4``).
+        solver: MuJoCo constraint solver (``Newton``, ``CG``, ``PGS``; SOLVERS).
     """
 
     timestep: float = 2.0e-6
@@ -359,6 +360,12 @@ class Numerics:
     tolerance: float = 1e-10
     iterations: int = 50
     integrator: str = "implicitfast"
+    solver: str = "Newton"
+
+
+# Numerics fields added after the maps began to record their numerics, with the value every
+# earlier map was made with (files.check_provenance fills them in where a record lacks them).
+NUMERICS_BEFORE_RECORDED = {"solver": "Newton"}
 
 
 @dataclass(frozen=True)
@@ -418,6 +425,7 @@ def robot_preset(seed: int) -> Preset:
 
 
 INTEGRATORS = ("implicitfast", "Euler", "implicit", "RK4")
+SOLVERS = ("Newton", "CG", "PGS")  # MuJoCo's mjtSolver names (mjSOL_NEWTON, ...)
 
 
 def validate_preset(preset: Preset) -> None:
@@ -490,6 +498,7 @@ def validate_preset(preset: Preset) -> None:
          lambda v: isinstance(v, int) and v >= 0, "an integer >= 0"),
         ("numerics.integrator", n.integrator, lambda v: v in INTEGRATORS,
          ", ".join(INTEGRATORS)),
+        ("numerics.solver", n.solver, lambda v: v in SOLVERS, ", ".join(SOLVERS)),
     ]
     for name, value, ok, accepted in checks:
         try:

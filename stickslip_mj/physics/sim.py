@@ -65,6 +65,7 @@ _SETTLED: dict[int, tuple[bytes, np.ndarray]] = {}
 def _fingerprint(m: mujoco.MjModel) -> bytes:
     """What the rest state depends on, so a model changed in place is settled again."""
     parts = (m.opt.timestep, m.opt.impratio, m.opt.noslip_iterations, m.opt.integrator,
+             m.opt.solver, m.opt.tolerance, m.opt.iterations, m.opt.disableflags,
              m.opt.cone, m.geom_solref, m.geom_solimp, m.geom_friction, m.geom_condim,
              m.pair_solref, m.pair_solreffriction, m.pair_solimp, m.pair_friction,
              m.dof_damping, m.jnt_stiffness, m.body_mass, m.body_ipos, m.body_inertia,
