@@ -15,11 +15,12 @@ in the rocking regime, where the mean step over a window depends on the last bit
 The cost column is the wall time of the measurement itself. The machine is shared, so a second
 table gives the rows at the default timestep and impratio against the default: their drift at
 all four drives, and their cost as a ratio to the default's from short measurements of each
-setting taken in turn (interleaved, best of ROUNDS), which is the cost to compare. The
+setting taken in turn (interleaved, CPU time, best of ROUNDS), which is the cost to compare; the
+default repeated as a row of its own (Newton, tolerance 1e-10) shows that ratio's noise. The
 per-step contact behaviour (feet at rest stick every step, tests/test_contact.py) is a separate
 requirement for adopting a setting: `--contact` prints it for the solver rows.
 
-    python benchmarks/convergence.py [--quick] [--contact]
+    python benchmarks/convergence.py [--quick] [--contact] [--cost-only]
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ TIMING = Timing()  # the measurement's own (the calibration's): soft start, sett
 # The interleaved cost: the x 350 Hz drive for 10 ms (5000 steps at 2 us), every setting in
 # turn, ROUNDS times; the best of each setting's rounds over the default's best.
 COST_TIMING = Timing(soft_start=0.005, settle=0.0, window=0.005)
-ROUNDS = 5
+ROUNDS = 7
 # Features the model does not use (no equality, no joint limit, no frictionloss, no parent-child
 # contact filtering to do with explicit foot pairs, a handful of geoms, no Euler damping under
 # implicitfast, no convex-mesh collision), then the ones it does: the clamp of ctrl to the rated
@@ -83,16 +84,20 @@ def run(kw: dict) -> tuple[np.ndarray, float, float]:
 
 
 def interleaved_cost(settings: list[dict], default: int) -> np.ndarray:
-    """Each setting's cost per step over the default's, measured in turn (best of ROUNDS)."""
+    """Each setting's cost per step over the default's, measured in turn (best of ROUNDS).
+
+    The cost is the process's CPU time (time.process_time), not the wall time: on a shared
+    machine the wall time also counts the waits for a core.
+    """
     models = [build(kw) for kw in settings]
     best = np.full(len(models), np.inf)
     for r in range(ROUNDS + 1):  # round 0 settles every model (kept by sim.settled_state)
         for i, built in enumerate(models):
-            t = time.perf_counter()
+            t = time.process_time()
             measure(built, DRIVES[1:2], timing=COST_TIMING, nthread=1)
-            wall = (time.perf_counter() - t) * built.model.opt.timestep
+            cpu = (time.process_time() - t) * built.model.opt.timestep
             if r:
-                best[i] = min(best[i], wall)
+                best[i] = min(best[i], cpu)
     return best / best[default]
 
 
@@ -108,6 +113,8 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="fewer values")
     ap.add_argument("--contact", action="store_true",
                     help="also the per-step contact at rest of the solver rows")
+    ap.add_argument("--cost-only", action="store_true",
+                    help="only the interleaved cost of the rows at the default timestep")
     args = ap.parse_args()
     d = Numerics()
     print(f"defaults: {d}")
@@ -123,6 +130,15 @@ def main() -> None:
     flag_rows += [dict(base, disable=UNUSED_FLAGS), dict(base, solver="PGS", disable=UNUSED_FLAGS)]
     settings += solver_rows + flag_rows
     default = settings.index(base)
+    near = [i for i, kw in enumerate(settings)
+            if kw["timestep"] == d.timestep and kw["impratio"] == d.impratio]
+    ratio = dict(zip(near, interleaved_cost([settings[i] for i in near], near.index(default)),
+                     strict=True))
+    if args.cost_only:
+        print(f"cost per step over the default's, interleaved (CPU time, best of {ROUNDS}):")
+        for i in near:
+            print(f"{label(settings[i]):>60s} | {ratio[i]:6.3f}")
+        return
     print(f"reference: {settings[0]}")
     head = " | ".join(f"{lab:>12s}" for lab in LABELS)
     print(f"{'setting':>52s} | {head} | {'dev (reg.)':>10s} | {'lift um':>7s} | "
@@ -141,11 +157,8 @@ def main() -> None:
     # The rows at the default timestep against the default itself: the drift a change of
     # solver, tolerance or flag would bring, all four drives, and the interleaved cost.
     own = rows[default][1]
-    near = [i for i, kw in enumerate(settings)
-            if kw["timestep"] == d.timestep and kw["impratio"] == d.impratio]
-    ratio = dict(zip(near, interleaved_cost([settings[i] for i in near], near.index(default)),
-                     strict=True))
-    print(f"\nagainst the default ({label(base)}), cost interleaved (best of {ROUNDS}):")
+    print(f"\nagainst the default ({label(base)}), cost interleaved (CPU time, best of "
+          f"{ROUNDS}):")
     print(f"{'setting':>60s} | {'x 350/90V':>10s} | {'th 600':>10s} | {'x 600 Hz':>10s} | "
           f"{'x 1 kHz':>10s} | {'cost/default':>12s}" + (" | rest |Ft|/muFn | foot um/s"
                                                         if args.contact else ""))
