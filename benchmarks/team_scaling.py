@@ -16,10 +16,12 @@ same motion stepped apart: each robot's own one-robot model (build_team_model of
 alone) in one ``mujoco.rollout.Rollout`` batch, on 1 and on 2 threads, from the team's state
 and with the team's voltages. It prints the largest |qpos| difference from the one scene over
 every step of SPLIT_TIME (bits: 0 is the promise a hand-over between the two would need), with
-the warm start on (the default) and off, and the speed-up of the split stepping over the one
-scene. The warm start is where the robots meet: MuJoCo solves each island (here each robot)
-alone, but decides once for the whole scene whether to start the solver from the last step's
-accelerations or from the unconstrained ones, by comparing the two starts' total cost.
+the warm start on (the default) and off, with MuJoCo's automatic choice of the constraint
+Jacobian (the default) and dense, and the speed-up of the split stepping over the one scene.
+Two things couple the robots of one scene: MuJoCo solves each island (here each robot) alone,
+but decides once for the whole scene whether to warm-start the solver (from the last step's
+accelerations, or from the unconstrained ones: the lower total cost), and it makes the
+Jacobian sparse from nv = 60 (a team of 5) while a robot alone (nv = 12) has it dense.
 
     python benchmarks/team_scaling.py [--split-only]
 """
@@ -48,7 +50,9 @@ SIM_TIME = 0.2  # s simulated per measurement
 TEAMS = (1, 2, 3, 5)
 RING = 0.035  # m, robots on a ring, 60 mm workspace
 RADIUS = 0.012  # m
-SPLIT_TEAMS = (3, 5)
+# (N, warm start, dense Jacobian): the defaults, then each coupling switched off in turn.
+SPLIT_ROWS = ((3, True, False), (3, False, False), (5, True, False), (5, False, False),
+              (5, False, True))
 SPLIT_TIME = 0.05  # s simulated for the bit check and the split timing
 FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
@@ -106,7 +110,7 @@ def split_state(team: BuiltModel, state: np.ndarray, k: int, one: BuiltModel) ->
     return out
 
 
-def split_row(n: int, *, warmstart: bool) -> tuple[float, float, float]:
+def split_row(n: int, *, warmstart: bool, dense: bool) -> tuple[float, float, float]:
     """The one scene against the robots stepped apart.
 
     Returns:
@@ -120,6 +124,8 @@ def split_row(n: int, *, warmstart: bool) -> tuple[float, float, float]:
     for b in [team, *ones]:
         if not warmstart:
             b.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_WARMSTART)
+        if dense:  # the default (mjJAC_AUTO) is sparse from nv = 60: a team of 5, not a robot
+            b.model.opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
     nstep = int(round(SPLIT_TIME / team.model.opt.timestep))
     ctrl = sawtooth_controls(team, nstep)
     state = place(team, settled_state(team), starts)
@@ -157,14 +163,14 @@ def split_row(n: int, *, warmstart: bool) -> tuple[float, float, float]:
 def split_table() -> None:
     print(f"\nrobots far apart stepped apart (own one-robot models, one Rollout batch) against "
           f"one scene, {SPLIT_TIME} s simulated, interleaved, best of {REPEATS}:")
-    print(f"{'N':>3s} | {'warm start':>10s} | {'max |dqpos| (m)':>15s} | "
+    print(f"{'N':>3s} | {'warm start':>10s} | {'jacobian':>8s} | {'max |dqpos| (m)':>15s} | "
           f"{'speed-up, 1 thread':>18s} | {'speed-up, 2 threads':>19s}")
-    for n in SPLIT_TEAMS:
-        for warm in (True, False):
-            t0 = time.perf_counter()
-            worst, s1, s2 = split_row(n, warmstart=warm)
-            print(f"{n:3d} | {'on' if warm else 'off':>10s} | {worst:15.3e} | {s1:18.2f} | "
-                  f"{s2:19.2f}   ({time.perf_counter() - t0:.0f} s)", flush=True)
+    for n, warm, dense in SPLIT_ROWS:
+        t0 = time.perf_counter()
+        worst, s1, s2 = split_row(n, warmstart=warm, dense=dense)
+        print(f"{n:3d} | {'on' if warm else 'off':>10s} | {'dense' if dense else 'auto':>8s} | "
+              f"{worst:15.3e} | {s1:18.2f} | {s2:19.2f}   ({time.perf_counter() - t0:.0f} s)",
+              flush=True)
 
 
 def main() -> None:
