@@ -110,12 +110,12 @@ def split_state(team: BuiltModel, state: np.ndarray, k: int, one: BuiltModel) ->
     return out
 
 
-def split_row(n: int, *, warmstart: bool, dense: bool) -> tuple[float, float, float]:
+def split_row(n: int, *, warmstart: bool, dense: bool) -> tuple[float, float, float, float]:
     """The one scene against the robots stepped apart.
 
     Returns:
         The largest |qpos| difference over every step (m), and the split stepping's speed-up
-        over the one scene on 1 and on 2 threads.
+        over the one scene on 1 thread (CPU time, then wall time) and on 2 threads (wall time).
     """
     world, starts, _ = team_world(n)
     presets = ["as-built"] * n
@@ -149,28 +149,33 @@ def split_row(n: int, *, warmstart: bool, dense: bool) -> tuple[float, float, fl
             for tq, oq, nq, _, _ in joint_map(team, k, o):
                 diff = joint[0, :, 1 + tq:1 + tq + nq] - split[k, :, 1 + oq:1 + oq + nq]
                 worst = max(worst, float(np.abs(diff).max()))
-        # Interleaved: each round times the three in turn, the best of REPEATS rounds each.
+        # Interleaved: each round times the three in turn, the best of REPEATS rounds each;
+        # wall time, and CPU time for the two on one thread (the machine is shared).
         runs = (one_scene, functools.partial(apart, r1, 1), functools.partial(apart, r2, 2))
-        times = np.full(3, np.inf)
+        wall, cpu = np.full(3, np.inf), np.full(3, np.inf)
         for _ in range(REPEATS):
             for i, fn in enumerate(runs):
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.process_time()
                 fn()
-                times[i] = min(times[i], time.perf_counter() - t)
-    return worst, times[0] / times[1], times[0] / times[2]
+                wall[i] = min(wall[i], time.perf_counter() - t)
+                cpu[i] = min(cpu[i], time.process_time() - c)
+    return worst, cpu[0] / cpu[1], wall[0] / wall[1], wall[0] / wall[2]
 
 
 def split_table() -> None:
     print(f"\nrobots far apart stepped apart (own one-robot models, one Rollout batch) against "
           f"one scene, {SPLIT_TIME} s simulated, interleaved, best of {REPEATS}:")
     print(f"{'N':>3s} | {'warm start':>10s} | {'jacobian':>8s} | {'max |dqpos| (m)':>15s} | "
-          f"{'speed-up, 1 thread':>18s} | {'speed-up, 2 threads':>19s}")
+          f"{'1 thread, CPU':>13s} | {'1 thread, wall':>14s} | {'2 threads, wall':>15s} | "
+          f"{'2 free cores, at most':>21s}")
     for n, warm, dense in SPLIT_ROWS:
         t0 = time.perf_counter()
-        worst, s1, s2 = split_row(n, warmstart=warm, dense=dense)
+        worst, c1, s1, s2 = split_row(n, warmstart=warm, dense=dense)
+        # On two free cores the batch of n robots takes ceil(n / 2) robots' time.
+        bound = c1 * n / -(-n // 2)
         print(f"{n:3d} | {'on' if warm else 'off':>10s} | {'dense' if dense else 'auto':>8s} | "
-              f"{worst:15.3e} | {s1:18.2f} | {s2:19.2f}   ({time.perf_counter() - t0:.0f} s)",
-              flush=True)
+              f"{worst:15.3e} | {c1:13.2f} | {s1:14.2f} | {s2:15.2f} | {bound:21.2f}   "
+              f"({time.perf_counter() - t0:.0f} s)", flush=True)
 
 
 def main() -> None:
