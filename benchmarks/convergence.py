@@ -15,7 +15,7 @@ in the rocking regime, where the mean step over a window depends on the last bit
 The cost column is the wall time of the measurement itself. The machine is shared, so a second
 table gives the rows at the default timestep and impratio against the default: their drift at
 all four drives, and their cost as a ratio to the default's from short measurements of each
-setting taken in turn (interleaved, CPU time, best of ROUNDS), which is the cost to compare; the
+setting taken in turn (interleaved, CPU time, median over ROUNDS), which is the cost to compare; the
 default repeated as a row of its own (Newton, tolerance 1e-10) shows that ratio's noise. The
 per-step contact behaviour (feet at rest stick every step, tests/test_contact.py) is a separate
 requirement for adopting a setting: `--contact` prints it for the solver rows.
@@ -45,9 +45,9 @@ SCALE = (1e6, 1e6, 1e3, 1e6)
 REGULAR = [1, 2]  # the points held to the 2% rule (x 600 Hz and 1 kHz are in the rocking regime)
 TIMING = Timing()  # the measurement's own (the calibration's): soft start, settling, window
 # The interleaved cost: the x 350 Hz drive for 10 ms (5000 steps at 2 us), every setting in
-# turn, ROUNDS times; the best of each setting's rounds over the default's best.
+# turn, ROUNDS times; the median of each round's ratio to the default.
 COST_TIMING = Timing(soft_start=0.005, settle=0.0, window=0.005)
-ROUNDS = 7
+ROUNDS = 15
 # Features the model does not use (no equality, no joint limit, no frictionloss, no parent-child
 # contact filtering to do with explicit foot pairs, a handful of geoms, no Euler damping under
 # implicitfast, no convex-mesh collision), then the ones it does: the clamp of ctrl to the rated
@@ -84,21 +84,20 @@ def run(kw: dict) -> tuple[np.ndarray, float, float]:
 
 
 def interleaved_cost(settings: list[dict], default: int) -> np.ndarray:
-    """Each setting's cost per step over the default's, measured in turn (best of ROUNDS).
+    """Each setting's cost per step over the default's, measured in turn, ROUNDS rounds.
 
     The cost is the process's CPU time (time.process_time), not the wall time: on a shared
-    machine the wall time also counts the waits for a core.
+    machine the wall time also counts the waits for a core. Each round gives each setting's
+    ratio to the default's of the same round; the result is the median over the rounds.
     """
     models = [build(kw) for kw in settings]
-    best = np.full(len(models), np.inf)
+    cpu = np.zeros((ROUNDS + 1, len(models)))
     for r in range(ROUNDS + 1):  # round 0 settles every model (kept by sim.settled_state)
         for i, built in enumerate(models):
             t = time.process_time()
             measure(built, DRIVES[1:2], timing=COST_TIMING, nthread=1)
-            cpu = (time.process_time() - t) * built.model.opt.timestep
-            if r:
-                best[i] = min(best[i], cpu)
-    return best / best[default]
+            cpu[r, i] = (time.process_time() - t) * built.model.opt.timestep
+    return np.median(cpu[1:] / cpu[1:, default:default + 1], axis=0)
 
 
 def label(kw: dict) -> str:
@@ -135,7 +134,7 @@ def main() -> None:
     ratio = dict(zip(near, interleaved_cost([settings[i] for i in near], near.index(default)),
                      strict=True))
     if args.cost_only:
-        print(f"cost per step over the default's, interleaved (CPU time, best of {ROUNDS}):")
+        print(f"cost per step over the default's, interleaved (CPU time, median of {ROUNDS}):")
         for i in near:
             print(f"{label(settings[i]):>60s} | {ratio[i]:6.3f}")
         return
@@ -157,7 +156,7 @@ def main() -> None:
     # The rows at the default timestep against the default itself: the drift a change of
     # solver, tolerance or flag would bring, all four drives, and the interleaved cost.
     own = rows[default][1]
-    print(f"\nagainst the default ({label(base)}), cost interleaved (CPU time, best of "
+    print(f"\nagainst the default ({label(base)}), cost interleaved (CPU time, median of "
           f"{ROUNDS}):")
     print(f"{'setting':>60s} | {'x 350/90V':>10s} | {'th 600':>10s} | {'x 600 Hz':>10s} | "
           f"{'x 1 kHz':>10s} | {'cost/default':>12s}" + (" | rest |Ft|/muFn | foot um/s"
