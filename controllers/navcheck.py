@@ -14,6 +14,7 @@ it is not searched.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -37,6 +38,58 @@ shaping (the request floor does not fall with k, docs/navigation.md "Every k mov
 
 SLOW_REQUEST = 0.01
 """A start where a law requests less than this fraction of u_max is reported before the run."""
+
+# The largest k a run can use, derived twice; the smaller bound wins (measured: benchmarks/
+# request_floor.py --large-k, docs/navigation.md "The largest k").
+#
+# 1. The sampled law must not step over the obstacles' barrier. In the normalised lengths of
+#    phi (p~ = p / rho, rho the free radius), near an obstacle's inflated rim at depth d,
+#    beta_i ~ 2 r~_i d, and along its outward normal grad phi = (1 - s) phi [grad(gamma) / gamma
+#    - grad(log beta) / k] pushes out by (phi / k) / d and pulls in by at most
+#    (phi / gamma) 2 sqrt(gamma) (|p~ - g~| <= sqrt(gamma)). The law is repelled only inside
+#    d < sqrt(gamma) / (2 k): a layer rho sqrt(gamma) / (2 k) deep in metres, and a law sampled
+#    every dt moves up to s = max(u_max_x, u_max_y) dt in one period, so it steps over a layer
+#    shallower than s into the obstacle. At gamma = 1 (a pose one free radius from its goal) the
+#    layer is at least one step deep while k <= rho / (2 s). Measured on short.toml (rho = 48 mm,
+#    s = 0.1 mm: bound 240): no collision at k = 256, a collision at k = 512 and above (both
+#    shapings), so the bound is within a factor 2 of the first failure and below it.
+# 2. Float64 must resolve the gradient: its factor 1 - s = beta / (gamma^k + beta) is exactly 0
+#    once beta gamma^-k < 2^-1074, and the law cannot move there. A free pose is at most 2 rho
+#    from its goal, so gamma <= G = sum_i (4 + 4 (L_i / rho)^2) over the robots; with beta >= 2^-74
+#    (a pose farther than ~1e-22 of rho from every rim) the factor is resolved everywhere while
+#    k log2(G) <= 1000, i.e. k <= 1000 / log2(G): 479 for one robot with L = its radius
+#    (short.toml), 269 for the three of swap3 (measured: they never move at k = 500).
+STEP_LAYER = 0.5
+"""The barrier bound is ``k <= STEP_LAYER * rho / s`` (reasoning above)."""
+FLOAT_BITS = 1000.0
+"""The float bound is ``k <= FLOAT_BITS / log2(G)`` (reasoning above)."""
+
+
+def k_max(free_radius: float, lengths: Any, u_max: Any, dt: float) -> float:
+    """The largest k a run's law can move with (see the two bounds above).
+
+    Args:
+        free_radius: rho, the free workspace radius phi normalises by (m).
+        lengths: Each robot's heading length L_i (m), ``(N,)``.
+        u_max: The law's limits ``(3,)`` (m/s, m/s, rad/s).
+        dt: The control period (s).
+    """
+    step = float(max(u_max[0], u_max[1])) * float(dt)
+    gamma_max = float(np.sum(4.0 + 4.0 * (np.asarray(lengths, float) / free_radius) ** 2))
+    return max(1.0, min(STEP_LAYER * free_radius / step, FLOAT_BITS / np.log2(gamma_max)))
+
+
+def check_k_bound(k: float | str, bound: float) -> None:
+    """Refuse a given k above :func:`k_max`'s bound in one line (``"auto"`` passes).
+
+    Raises:
+        ScenarioError: naming the value and the accepted range.
+    """
+    if k != AUTO and float(k) > bound:
+        raise ScenarioError(f"navigation.k = {float(k):g} is too large for this scenario: give "
+                            f"1 <= k <= {bound:.4g} or k = \"auto\" (above it the sampled law "
+                            f"steps over the obstacles' barrier or its gradient underflows; "
+                            f"docs/navigation.md \"The largest k\")")
 
 
 @dataclass(frozen=True)
@@ -115,14 +168,15 @@ def _where(minima: tuple[Any, ...]) -> str:
 
 
 def resolve_k(nav: NavigationFunction | MultiNavigationFunction, k_setting: float | str,
-              start: np.ndarray) -> tuple[NavigationFunction | MultiNavigationFunction,
-                                          NavigationCheck]:
+              start: np.ndarray, bound: float = math.inf
+              ) -> tuple[NavigationFunction | MultiNavigationFunction, NavigationCheck]:
     """Check a Rimon-Koditschek function's k, or pick it (``"auto"``), before a run.
 
     Args:
         nav: The function (its k is replaced by the one checked).
         k_setting: ``[navigation] k``: a number >= 1 or ``"auto"``.
         start: The run's start, ``(3,)`` or a team's ``(N, 3)``.
+        bound: The largest k the run can use (:func:`k_max`); the ladder stops below it.
 
     Returns:
         The function with the k the run uses, and the verdict (``start_request`` empty).
@@ -149,15 +203,15 @@ def resolve_k(nav: NavigationFunction | MultiNavigationFunction, k_setting: floa
                if minima else "lets the descent from the start stall at a saddle")
         check = "controllers.check_k_multi with the run's start" if team else \
             "controllers.check_k"
-        passing = _first_passing(nav, start, grid, tried)
+        passing = _first_passing(nav, start, grid, tried, bound)
         if passing is None:
             raise ScenarioError(f"navigation.k = {k:g} {why} ({check}), and no k up to "
-                                f"{K_LADDER[-1]} passes; give the robots more room")
+                                f"{_top(bound):g} passes; give the robots more room")
         raise ScenarioError(f"navigation.k = {k:g} {why} ({check}); the smallest k that "
                             f"passes is {passing:g}: give k = {passing:g} or k = \"auto\"")
-    passing = _first_passing(nav, start, grid, tried)
+    passing = _first_passing(nav, start, grid, tried, bound)
     if passing is None:
-        raise ScenarioError(f"navigation.k = \"auto\": no k up to {K_LADDER[-1]} passes the "
+        raise ScenarioError(f"navigation.k = \"auto\": no k up to {_top(bound):g} passes the "
                             f"check; give the robots more room")
     conv = True if team else None
     return nav.with_k(passing), NavigationCheck(
@@ -165,10 +219,17 @@ def resolve_k(nav: NavigationFunction | MultiNavigationFunction, k_setting: floa
         seconds=time.perf_counter() - t0)
 
 
+def _top(bound: float) -> float:
+    """The largest k of :data:`K_LADDER` within ``bound``."""
+    return max((float(k) for k in K_LADDER if k <= bound), default=1.0)
+
+
 def _first_passing(nav: NavigationFunction | MultiNavigationFunction, start: np.ndarray,
-                   grid: Any, tried: list[float]) -> float | None:
-    """The smallest k of :data:`K_LADDER` that passes (appended to ``tried``), or None."""
+                   grid: Any, tried: list[float], bound: float) -> float | None:
+    """The smallest k of :data:`K_LADDER` within ``bound`` that passes (appended to ``tried``)."""
     for k in K_LADDER:
+        if k > bound:
+            break
         if float(k) in tried:
             continue
         tried.append(float(k))

@@ -18,7 +18,14 @@ from controllers.laws import Argmax, FavouredController, Saturation, Shaping, Wh
 from controllers.multi import MultiNavigationFunction
 from controllers.multi_laws import MultiFavouredController, MultiWholeSpaceController
 from controllers.multi_world import MultiRobotWorld
-from controllers.navcheck import AUTO, NavigationCheck, resolve_k, start_requests
+from controllers.navcheck import (
+    AUTO,
+    NavigationCheck,
+    check_k_bound,
+    k_max,
+    resolve_k,
+    start_requests,
+)
 from controllers.navigation import NavigationFunction
 from controllers.step_bound import StepBound
 from controllers.transformation import TransformationNavigation
@@ -38,7 +45,11 @@ workspace, and a far longer one overflows the navigation function's heading term
 
 
 def k_setting(val: object, where: str) -> float | str:
-    """``[navigation] k``: ``"auto"`` or a finite number >= 1."""
+    """``[navigation] k``: ``"auto"`` or a finite number >= 1.
+
+    Its upper bound depends on the world and the law's step, so it is checked with the other
+    settings (:func:`k_bound`, :func:`controllers.navcheck.check_k_bound`).
+    """
     if val == AUTO:
         return AUTO
     if not _is_finite(val) or float(val) < 1:  # type: ignore[arg-type]
@@ -291,7 +302,7 @@ def _checked(scen: Scenario | MultiScenario, start: np.ndarray,
     elif cached is None:
         k = scen.navigation.k
         base = scen.with_k(4.0 if k == AUTO else float(k))
-        nav, verdict = resolve_k(base, k, start)
+        nav, verdict = resolve_k(base, k, start, k_bound(scen))
     if cached is None:
         verdict = dataclasses.replace(verdict, start_request=start_requests(
             laws(nav), start, np.asarray(scen.controller.u_max)))
@@ -632,6 +643,16 @@ def _check_settings(scen: Scenario | MultiScenario, free_radius: float) -> None:
     if periods < 1:
         raise ScenarioError(f"simulation.t_end = {scen.simulation.t_end:g} s is shorter than one "
                             f"control period, controller.dt = {scen.controller.dt:g} s")
+    if scen.navigation.kind != TRANSFORMATION:
+        check_k_bound(scen.navigation.k, k_bound(scen))
+
+
+def k_bound(scen: Scenario | MultiScenario) -> float:
+    """The largest k this scenario's law can move with (:func:`controllers.navcheck.k_max`)."""
+    nav = scen.with_k(1.0)
+    lengths = nav.heading_lengths if isinstance(nav, MultiNavigationFunction) else \
+        [nav.heading_length]
+    return k_max(scen.world.free_radius, lengths, scen.controller.u_max, scen.controller.dt)
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:

@@ -157,3 +157,52 @@ def test_ratio_derivatives_match_central_differences():
             assert (hi[0] - lo[0]) / (2 * h) == pytest.approx(grad[i], rel=1e-6, abs=1e-6)
             np.testing.assert_allclose((hi[1] - lo[1]) / (2 * h), hess[:, i], rtol=1e-6,
                                        atol=1e-6 * np.abs(hess).max())
+
+
+# --- the largest k (issue 26 item 1) ----------------------------------------------------------
+
+def _short(k: str) -> dict:
+    from controllers.scenario import read_toml
+
+    data = read_toml(ROOT / "scenarios" / "short.toml")
+    data["navigation"]["k"] = float(k)
+    return data
+
+
+def test_k_bound_is_the_smaller_of_the_step_layer_and_float64():
+    from controllers.navcheck import FLOAT_BITS, STEP_LAYER, k_max
+
+    # short.toml: rho = 60 - 12 mm, step = 10 mm/s x 10 ms; its barrier bound is the smaller.
+    rho, step = 0.048, 0.01 * 0.01
+    assert k_max(rho, [0.012], (0.01, 0.01, 0.5), 0.01) == pytest.approx(STEP_LAYER * rho / step)
+    # A tiny step leaves the float bound: G = 4 + 4 (L / rho)^2 for one robot.
+    g = 4 + 4 * (0.012 / rho) ** 2
+    assert k_max(rho, [0.012], (1e-9, 1e-9, 0.5), 0.01) == pytest.approx(FLOAT_BITS / np.log2(g))
+    # Every k of the ladder the shipped scenarios can pick is within the bound.
+    assert k_max(rho, [0.012], (0.01, 0.01, 0.5), 0.01) > K_LADDER[-1]
+
+
+@pytest.mark.parametrize("k", ["1e6", "1e300", "241"])
+def test_a_k_above_the_bound_is_refused_at_load_in_one_line(k):
+    from controllers import ScenarioError
+
+    with pytest.raises(ScenarioError) as exc:
+        scenario_from_dict(_short(k))
+    msg = str(exc.value)
+    assert msg.startswith(f"navigation.k = {float(k):g} is too large")
+    assert "1 <= k <= 240" in msg and "\n" not in msg
+
+
+def test_the_bound_itself_is_accepted():
+    assert scenario_from_dict(_short("240")).navigation.k == 240.0
+
+
+def test_a_team_k_above_the_bound_is_refused_in_one_line(tmp_path, capsys):
+    text = (ROOT / "scenarios" / "swap3.toml").read_text().replace("k = 3.0", "k = 1e300")
+    path = tmp_path / "team.toml"
+    path.write_text(text)
+    rc = main(["navigate", "--model", "kinematic", "--scenario", str(path),
+               "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "navigation.k = 1e+300 is too large" in err and "1 <= k <= 230" in err
+    assert err.count("\n") == 1 and not (tmp_path / "out").exists()
