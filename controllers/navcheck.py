@@ -40,7 +40,7 @@ SLOW_REQUEST = 0.01
 """A start where a law requests less than this fraction of u_max is reported before the run."""
 
 # The largest k a run can use, derived twice; the smaller bound wins (measured: benchmarks/
-# request_floor.py --large-k, docs/navigation.md "The largest k").
+# k_bound.py, docs/navigation.md "The largest k").
 #
 # 1. The sampled law must not step over the obstacles' barrier. In the normalised lengths of
 #    phi (p~ = p / rho, rho the free radius), near an obstacle's inflated rim at depth d,

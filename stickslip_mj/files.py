@@ -82,6 +82,9 @@ KINDS = {
                              "STEM_robot0.npz STEM_robot1.npz ...",
     "stickslip_mj.kinematic_run": "the log of a kinematic run, which has no physics to "
                                   "replay; run --model physics for a trajectory",
+    "stickslip_mj.kinematic_team_run": "the log of a kinematic team run, which has no physics "
+                                       "to replay; run --model physics for the robots' "
+                                       "trajectories",
     "stickslip_mj.inverse_map": "an inverse map (stickslip calibrate)",
     "stickslip_mj.whole_space": "a whole-space map (stickslip calibrate --space whole)",
     "stickslip_mj.errormap": "an error map (stickslip errormap)",

@@ -117,11 +117,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    """Write a kinematic run's record (versioned header with the engine, atomically)."""
-    from stickslip_mj.files import write_npz
+def _write_npz(path: Path, arrays: dict[str, np.ndarray], summary: dict[str, Any], *,
+               team: bool = False) -> None:
+    """Write a kinematic run's log through its schema (closed_loop.logs, atomically)."""
+    from stickslip_mj.closed_loop.logs import write_kinematic_log
 
-    write_npz(path, "stickslip_mj.kinematic_run", 1, {}, arrays)
+    write_kinematic_log(path, arrays, summary, team=team)
 
 
 def _write_figures(scenario: Scenario, label: str, res: KinematicResult, out: Path) -> list[Path]:
@@ -195,6 +196,7 @@ def run(args: argparse.Namespace) -> int:
                     "clearance": res.clearance,
                     "goal": scenario.goal,
                 },
+                res.summary(),
             )
         pause("trajectory")
         figs = [] if args.no_figures else _write_figures(
@@ -278,7 +280,7 @@ def _run_multi(args: argparse.Namespace, scenario: MultiScenario, out: Path, see
                 "clearance": res.clearance, "pairwise_clearance": res.pairwise_clearance,
                 "pairs": res.pairs, "goal": scenario.goals,
                 "radius": scenario.world.radius_array,
-            })
+            }, summary_numbers, team=True)
         pause("trajectory")
         figs = [] if args.no_figures else _write_multi_figures(scenario, label, res, stage)
         summary = _summary(args, summary_numbers, seed, out / npz.name, out, figs, verdict)
