@@ -25,6 +25,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         f"a running Dask scheduler, e.g. tcp://host:8786 ({CLUSTER_INSTALL})")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes of --scheduler local (default: one per core)")
+    p.add_argument("--allow-long", action="store_true",
+                   help="run a job estimated to take over an hour (the estimate is printed "
+                        "before every run)")
     p.add_argument("--resume", metavar="DIR",
                    help="keep each finished task's result in DIR; after Ctrl-C, the same "
                         "command with the same DIR computes only what is missing")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from stickslip_mj.commands import _args, _sweep
+from stickslip_mj.commands import _args, _cost, _sweep
 from stickslip_mj.errors import UserError
 from stickslip_mj.maps.calibration import DEFAULT_GRID, HALF_DIRECTIONS, InverseMap, calibrate
 from stickslip_mj.maps.strategies import DRIVES
@@ -59,6 +59,10 @@ def run(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else f"map_{args.preset}.npz"
     _args.output_file("--out", out, suffix=".npz")
     sched = _sweep.scheduler(args)
+    runs = _cost.calibration_runs(args.grid)
+    _cost.guard(f"calibrate --grid {args.grid} ({runs} runs)", _cost.simulated_seconds(runs),
+                _cost.cores(sched, runs), allow_long=args.allow_long, fix="lower --grid",
+                quiet=args.json)
     built = build_model(args.preset)
     with _sweep.sweeper(sched) as sweeper, \
             Progress(f"calibrate {args.preset}", enabled=not args.json) as progress:
@@ -92,7 +96,11 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_whole(args: argparse.Namespace) -> int:
     """``--space whole``: measure the whole space, write whole.npz, print the favoured set."""
-    from stickslip_mj.maps.whole_space import favoured_set, measure_whole_space
+    from stickslip_mj.maps.whole_space import (
+        favoured_set,
+        measure_whole_space,
+        whole_space_requests,
+    )
 
     _args.threads("--nthread", args.nthread)
     args.drive = WHOLE_DRIVE if args.drive is None else args.drive
@@ -101,6 +109,10 @@ def _run_whole(args: argparse.Namespace) -> int:
     sched = _sweep.scheduler(args)
     built = build_model(args.preset)
     inverse = InverseMap.for_model(built)
+    runs = len(whole_space_requests(inverse.u_limits)[0])
+    _cost.guard(f"calibrate --space whole ({runs} runs)", _cost.simulated_seconds(runs),
+                _cost.cores(sched, runs), allow_long=args.allow_long,
+                fix="give --scheduler local or a cluster's address", quiet=args.json)
     with _sweep.sweeper(sched) as sweeper, \
             Progress(f"whole space {args.preset}", enabled=not args.json) as progress:
         measurer = swept_measure(sweeper, resume=_sweep.resume_dir(args),

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from stickslip_mj.commands import _args, _sweep
+from stickslip_mj.commands import _args, _cost, _sweep
 from stickslip_mj.maps.calibration import InverseMap
 from stickslip_mj.maps.errormap import (
     DEFAULT_AXIS_POINTS,
@@ -69,6 +69,10 @@ def run(args: argparse.Namespace) -> int:
         InverseMap.for_model(built)
     span = tuple(args.span) if args.span else None
     plane_requests(inv, args.plane, args.grid, span)  # refuse bad spans before any work
+    runs = args.grid ** 2 + _cost.axis_runs(args.axis_points)
+    _cost.guard(f"errormap --grid {args.grid} --axis-points {args.axis_points} ({runs} runs)",
+                _cost.simulated_seconds(runs), _cost.cores(sched, runs),
+                allow_long=args.allow_long, fix="lower --grid or --axis-points", quiet=args.json)
     with _sweep.sweeper(sched) as sweeper, \
             Progress(f"errormap {args.plane}", enabled=not args.json) as progress:
         measurer = swept_measure(sweeper, resume=_sweep.resume_dir(args),

@@ -11,7 +11,7 @@ from pathlib import Path
 from controllers import CONTROLLERS
 from stickslip_mj import engine
 from stickslip_mj.closed_loop.scenario import load_scenario
-from stickslip_mj.commands import _args, _sweep
+from stickslip_mj.commands import _args, _cost, _sweep
 from stickslip_mj.errors import UserError
 from stickslip_mj.maps.calibration import DEFAULT_GRID
 from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS, DEFAULT_MARGIN
@@ -75,6 +75,13 @@ def run(args: argparse.Namespace) -> int:
                                   axis_points=args.axis_points, margin=args.margin)
     except UserError as exc:
         raise UserError(f"--scenario {args.scenario!r}: {exc}") from None
+    runs = _cost.calibration_runs(args.grid) + _cost.axis_runs(args.axis_points)
+    episodes = len(CONTROLLERS) * settings.t_end
+    _cost.guard(f"study of {robots} robots ({runs} runs and {episodes:g} s of closed loop "
+                f"each)", robots * _cost.simulated_seconds(runs, episodes),
+                _cost.cores(sched, robots * (runs + len(CONTROLLERS))),
+                allow_long=args.allow_long,
+                fix="lower --robots, --grid, --axis-points or --t-end", quiet=args.json)
     with _sweep.sweeper(sched) as sweeper, \
             Progress(f"study of {robots} robots", enabled=not args.json) as progress:
         result = run_study(sweeper, range(robots), settings, progress=progress,

@@ -1,0 +1,91 @@
+"""What a heavy command will cost before it runs: an estimate printed, an absurd one refused.
+
+``render`` counts video frames (:data:`stickslip_mj.viz.video.FRAME_COST_S` each); ``calibrate``,
+``errormap`` and ``study`` count simulated seconds: open-loop measurement runs of
+:class:`~stickslip_mj.maps.measure.Timing`'s duration and closed-loop episodes, at
+:data:`SIM_COST_S` of one core each, shared out over the cores the run uses. Over
+:data:`MAX_COST_S` the command is refused unless ``--allow-long`` is given.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+from stickslip_mj.errors import UserError
+from stickslip_mj.maps.measure import Timing
+from stickslip_mj.sweep import THREADS, Scheduler
+from stickslip_mj.viz.video import MAX_RENDER_S, duration_text
+
+SIM_COST_S = 6.5
+"""One core's seconds per simulated second of one robot (timestep 2 us): the closed loop's
+5.9-6.9 s (benchmarks/closed_loop.py, docs/closed_loop.md "Cost"), and the study's 255 core-s
+for 39 simulated s (docs/study.md "Cost"). benchmarks/command_cost.py compares the estimates
+with the CPU time the commands take: docs/reliability.md "Cost estimates" gives the ratio (the
+estimate's accuracy)."""
+
+MAX_COST_S = MAX_RENDER_S
+"""The longest estimated run a command starts without ``--allow-long`` (an hour, as render's)."""
+
+ACCURACY = "within a factor of 2"
+"""How close the estimate was to the measured time (docs/reliability.md "Cost estimates")."""
+
+HALF_DIRECTIONS = 6
+"""The calibration's and (3)-(4)'s half-directions, +-x, +-y, +-theta."""
+
+
+def calibration_runs(grid: int) -> int:
+    """Measurement runs of ``calibrate --grid N``: N frequencies and a scanning run per half."""
+    return HALF_DIRECTIONS * (grid + 1)
+
+
+def axis_runs(points: int) -> int:
+    """Measurement runs of (3)-(4)'s ``--axis-points M`` (M speeds per favoured half)."""
+    return HALF_DIRECTIONS * points
+
+
+def cores(sched: Scheduler, tasks: int) -> int:
+    """The cores a sweep of ``tasks`` parallel tasks uses here (1 on a remote scheduler)."""
+    here = os.cpu_count() or 1
+    if sched.kind == THREADS:
+        n = sched.nthread or here
+    elif sched.kind == "address":
+        n = 1  # the cluster's size is not known here: one core's time, an upper bound
+    else:
+        n = sched.workers or here
+    return max(1, min(n, tasks))
+
+
+def simulated_seconds(runs: int, episodes_s: float = 0.0) -> float:
+    """Simulated time of ``runs`` measurement runs and ``episodes_s`` of closed loop, s."""
+    return runs * Timing().duration + episodes_s
+
+
+def guard(what: str, simulated_s: float, ncores: int, *, allow_long: bool, fix: str,
+          quiet: bool = False) -> float:
+    """Print the estimate (stderr) and refuse one over :data:`MAX_COST_S` without --allow-long.
+
+    Args:
+        what: The job, e.g. ``"calibrate --grid 10"``.
+        simulated_s: Its simulated time (:func:`simulated_seconds`), s.
+        ncores: The cores it shares out over (:func:`cores`).
+        allow_long: ``--allow-long`` was given.
+        fix: What to lower instead, e.g. ``"lower --grid"``.
+        quiet: Print nothing (``--json``).
+
+    Returns:
+        The estimated wall time, s.
+
+    Raises:
+        UserError: One line with the estimate, its basis and the fix.
+    """
+    wall = simulated_s * SIM_COST_S / ncores
+    text = (f"{what}: {simulated_s:.4g} simulated s at about {SIM_COST_S:g} s each on "
+            f"{ncores} core{'s' if ncores > 1 else ''} is about {duration_text(wall)} "
+            f"({ACCURACY})")
+    if wall > MAX_COST_S and not allow_long:
+        raise UserError(f"{text}, over {duration_text(MAX_COST_S)}; {fix}, or give "
+                        f"--allow-long to run it anyway")
+    if not quiet:
+        print(f"estimate: {text}", file=sys.stderr)
+    return wall
