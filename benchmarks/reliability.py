@@ -378,9 +378,12 @@ def prepare(work: Path, env: dict) -> None:
                            check=True, capture_output=True, cwd=work)
 
 
-def main() -> None:
-    """Run every case and print the rows and the counts per category."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+CATEGORIES = ("refused", "traceback", "crash", "accepted", "hang", "unclear")
+
+
+def run_cases(make_cases, doc: str, labels: dict[int, str] | None = None) -> None:
+    """Run every case of ``make_cases(work)`` and print the rows and the counts per category."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("--code", default=str(ROOT), help="the source tree to test")
     ap.add_argument("--work", default=None, help="folder for the prepared resume folders")
     args = ap.parse_args()
@@ -391,7 +394,8 @@ def main() -> None:
     t0 = time.perf_counter()
     prepare(work, env)
     counts: dict[str, int] = {}
-    for k, case in enumerate(cases(work)):
+    by_item: dict[int, dict[str, int]] = {}
+    for k, case in enumerate(make_cases(work)):
         d = Path(tempfile.mkdtemp(prefix=f"case{k}-", dir=work))
         extra = case.setup(d) if case.setup else []
         cmd = [sys.executable, "-c", case.code] if case.code else [*STICKSLIP, *case.argv,
@@ -399,12 +403,25 @@ def main() -> None:
         code, text = _run(cmd, env, d, case.signal_after)
         got = classify(case, code, text)
         counts[got] = counts.get(got, 0) + 1
+        row = by_item.setdefault(case.item, {})
+        row[got] = row.get(got, 0) + 1
         last = (text.strip().splitlines() or [""])[-1][:110]
         print(f"{case.item:>2}  {case.name:<42} {got:<10} {code!s:>4}  {last}", flush=True)
         shutil.rmtree(d, ignore_errors=True)
     print(f"\n{sum(counts.values())} cases in {time.perf_counter() - t0:.0f} s ({args.code}):")
-    for cat in ("refused", "traceback", "crash", "accepted", "hang", "unclear"):
+    for cat in CATEGORIES:
         print(f"  {cat:<10} {counts.get(cat, 0)}")
+    if labels:
+        print("\n| category | " + " | ".join(CATEGORIES) + " |")
+        print("|---" * (len(CATEGORIES) + 1) + "|")
+        for item, row in sorted(by_item.items()):
+            print(f"| {labels.get(item, item)} | "
+                  + " | ".join(str(row.get(c, 0)) for c in CATEGORIES) + " |")
+
+
+def main() -> None:
+    """Run every case and print the rows and the counts per category."""
+    run_cases(cases, __doc__)
 
 
 if __name__ == "__main__":

@@ -36,8 +36,13 @@ from stickslip_mj.closed_loop.scenario import (
 )
 from stickslip_mj.errors import UserError
 from stickslip_mj.fields import SPEED_MAX, SPIN_MAX, Array, Exact, Text
-from stickslip_mj.maps.calibration import DEFAULT_GRID, calibrate
-from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS, DEFAULT_MARGIN, measure_constraint
+from stickslip_mj.maps.calibration import DEFAULT_GRID, calibrate, calibration_runs
+from stickslip_mj.maps.errormap import (
+    DEFAULT_AXIS_POINTS,
+    DEFAULT_MARGIN,
+    axis_runs,
+    measure_constraint,
+)
 from stickslip_mj.maps.measure import Timing
 from stickslip_mj.maps.tasks import ModelSpec, cached_model
 from stickslip_mj.physics.model import build_model
@@ -267,10 +272,10 @@ class RobotRow:
                   for k, law in enumerate(self.laws)})
 
 
-def _simulated(settings: StudySettings) -> tuple[float, float, float]:
-    """Simulated seconds of a robot's three stages, for its progress share."""
+def simulated(settings: StudySettings) -> tuple[float, float, float]:
+    """Simulated seconds of a robot's three stages: calibration, (3)-(4), the episodes."""
     run = Timing().duration
-    return ((6 * settings.grid + 6) * run, 6 * settings.axis_points * run,
+    return (calibration_runs(settings.grid) * run, axis_runs(settings.axis_points) * run,
             len(settings.laws) * settings.t_end)
 
 
@@ -288,7 +293,7 @@ def run_robot(task: RobotTask, *, nthread: int = 1,
     """
     st = task.settings
     built = cached_model(task.model)
-    stage = stages(progress, _simulated(st))
+    stage = stages(progress, simulated(st))
     inverse = calibrate(built, grid=st.grid, nthread=nthread, progress=stage[0])
     con = measure_constraint(built, inverse, axis_points=st.axis_points, margin=st.margin,
                              nthread=nthread, progress=stage[1])

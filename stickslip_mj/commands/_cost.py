@@ -13,6 +13,8 @@ import os
 import sys
 
 from stickslip_mj.errors import UserError
+from stickslip_mj.maps.calibration import calibration_runs
+from stickslip_mj.maps.errormap import axis_runs
 from stickslip_mj.maps.measure import Timing
 from stickslip_mj.sweep import THREADS, Scheduler
 from stickslip_mj.viz.video import MAX_RENDER_S, duration_text
@@ -24,24 +26,13 @@ for 39 simulated s (docs/study.md "Cost"). benchmarks/command_cost.py compares t
 with the CPU time the commands take: docs/reliability.md "Cost estimates" gives the ratio (the
 estimate's accuracy)."""
 
+__all__ = ["axis_runs", "calibration_runs", "cores", "guard", "simulated_seconds"]
+
 MAX_COST_S = MAX_RENDER_S
 """The longest estimated run a command starts without ``--allow-long`` (an hour, as render's)."""
 
 ACCURACY = "within a factor of 2"
 """How close the estimate was to the measured time (docs/reliability.md "Cost estimates")."""
-
-HALF_DIRECTIONS = 6
-"""The calibration's and (3)-(4)'s half-directions, +-x, +-y, +-theta."""
-
-
-def calibration_runs(grid: int) -> int:
-    """Measurement runs of ``calibrate --grid N``: N frequencies and a scanning run per half."""
-    return HALF_DIRECTIONS * (grid + 1)
-
-
-def axis_runs(points: int) -> int:
-    """Measurement runs of (3)-(4)'s ``--axis-points M`` (M speeds per favoured half)."""
-    return HALF_DIRECTIONS * points
 
 
 def cores(sched: Scheduler, tasks: int) -> int:

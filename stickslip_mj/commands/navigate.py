@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -22,6 +23,7 @@ from controllers import (
     simulate_multi,
 )
 from controllers.directions import PHYSICS
+from controllers.kinematic import step_count
 from stickslip_mj.closed_loop.scenario import load_any_scenario
 from stickslip_mj.commands import _args
 from stickslip_mj.errors import UserError
@@ -113,7 +115,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--preset", choices=PRESET_NAMES, default=None,
                    help="physics only: robot preset (default: the scenario's [physics] preset)")
     p.add_argument("--t-end", type=float, default=None, metavar="S",
-                   help="physics only: simulated time (default: the scenario's)")
+                   help="simulated time (default: the scenario's [physics] t_end, or its "
+                        "[simulation] t_end for the kinematic model)")
     p.set_defaults(func=run)
 
 
@@ -156,6 +159,8 @@ def run(args: argparse.Namespace) -> int:
     if args.t_end is not None:
         _args.number("--t-end", args.t_end, low=0.0, low_open=True, unit="s")
     scenario = load_any_scenario(args.scenario)
+    if args.model == "kinematic":
+        scenario = _kinematic_options(args, scenario)
     seed = scenario.simulation.seed if args.seed is None else args.seed
     verdict = _checked(scenario, args.controller)
     if isinstance(scenario, MultiScenario):
@@ -216,6 +221,25 @@ def run(args: argparse.Namespace) -> int:
         )
         print(f"wrote {out / npz.name} and {len(figs)} figures in {out}")
     return 0
+
+
+def _kinematic_options(args: argparse.Namespace, scenario: Any) -> Any:
+    """``--t-end`` on the kinematic model: the run's duration; ``--preset`` does not apply."""
+    if args.preset is not None:
+        raise UserError(f"--preset {args.preset} does not apply to --model kinematic, which has "
+                        f"no physics robot; leave it out or give --model physics")
+    if args.t_end is None:
+        return scenario
+    dt = scenario.controller.dt
+    try:
+        periods = step_count(dt, args.t_end, dt_name="controller.dt", t_end_name="--t-end")
+    except ScenarioError as exc:
+        raise UserError(str(exc)) from None
+    if periods < 1:
+        raise UserError(f"--t-end {args.t_end:g} s is shorter than one control period, "
+                        f"controller.dt = {dt:g} s")
+    return dataclasses.replace(scenario, simulation=dataclasses.replace(
+        scenario.simulation, t_end=float(args.t_end)))
 
 
 def _summary(args: argparse.Namespace, numbers: dict, seed: int, trajectory: Path, out: Path,

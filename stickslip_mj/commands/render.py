@@ -33,7 +33,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--camera", default="top", help=f"{' or '.join(CAMERAS)} (default top)")
     p.add_argument("--width", default="640", help=f"image width, px, 1..{MAX_SIZE} (640)")
     p.add_argument("--height", default="480", help=f"image height, px, 1..{MAX_SIZE} (480)")
-    p.add_argument("--fps", default="30", help="video frames per second (30)")
+    p.add_argument("--fps", default=None, help="video frames per second (30)")
     p.add_argument("--video-seconds", default=None,
                    help="video length, s (default: the run's duration clipped to 10..60 s)")
     p.add_argument("--panels", default="4", help=f"snapshots on the sheet, 1..{MAX_PANELS} (4)")
@@ -71,7 +71,13 @@ def run(args: argparse.Namespace) -> int:
 
     width = _args.integer("--width", args.width, low=1, high=MAX_SIZE)
     height = _args.integer("--height", args.height, low=1, high=MAX_SIZE)
-    fps = _args.number("--fps", args.fps, low=1, high=MAX_FPS, unit="fps")
+    if args.no_video:
+        for flag, given in (("--fps", args.fps), ("--video-seconds", args.video_seconds)):
+            if given is not None:
+                raise UserError(f"{flag} {given} does not apply with --no-video, which writes "
+                                f"the snapshot sheet only; leave one of them out")
+    fps = _args.number("--fps", "30" if args.fps is None else args.fps, low=1, high=MAX_FPS,
+                       unit="fps")
     panels = _args.integer("--panels", args.panels, low=1, high=MAX_PANELS)
     vsec = None if args.video_seconds is None else _args.number(
         "--video-seconds", args.video_seconds, low=0.1, high=3600, unit="s")

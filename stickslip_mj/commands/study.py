@@ -17,7 +17,13 @@ from stickslip_mj.maps.calibration import DEFAULT_GRID
 from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS, DEFAULT_MARGIN
 from stickslip_mj.outputs import json_text, output_set
 from stickslip_mj.progress import Progress
-from stickslip_mj.study import DEFAULT_ROBOTS, StudyResult, run_study, study_settings
+from stickslip_mj.study import (
+    DEFAULT_ROBOTS,
+    StudyResult,
+    run_study,
+    simulated,
+    study_settings,
+)
 from stickslip_mj.viz.plots import save_figure
 from stickslip_mj.viz.plots_study import plot_study
 
@@ -78,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     runs = _cost.calibration_runs(args.grid) + _cost.axis_runs(args.axis_points)
     episodes = len(CONTROLLERS) * settings.t_end
     _cost.guard(f"study of {robots} robots ({runs} runs and {episodes:g} s of closed loop "
-                f"each)", robots * _cost.simulated_seconds(runs, episodes),
+                f"each)", robots * sum(simulated(settings)),
                 _cost.cores(sched, robots * (runs + len(CONTROLLERS))),
                 allow_long=args.allow_long,
                 fix="lower --robots, --grid, --axis-points or --t-end", quiet=args.json)

@@ -105,6 +105,11 @@ class Calibration:
         return float(sign * self.scan_velocity[h, AXIS_ORDER.index(axis)] / self.scan_rate)
 
 
+def calibration_runs(grid: int) -> int:
+    """Measurement runs of :func:`calibrate`: ``grid`` frequencies and a scan per half."""
+    return len(HALF_DIRECTIONS) * (int(grid) + 1)
+
+
 def calibrate(built: BuiltModel, *, grid: int = DEFAULT_GRID, amplitude: float | None = None,
               timing: Timing | None = None, nthread: int = 0,
               progress: Callable[[float], None] | None = None,

@@ -102,6 +102,11 @@ def measure_requests(built: BuiltModel, inverse: InverseMap, u: np.ndarray, *,
                     progress=progress)
 
 
+def axis_runs(points: int) -> int:
+    """Measurement runs of :func:`axis_requests`: ``points`` speeds per favoured half."""
+    return 6 * int(points)
+
+
 def axis_requests(inverse: InverseMap, points: int = DEFAULT_AXIS_POINTS) -> np.ndarray:
     """Requests along each favoured direction, both signs, mode switch to limit, (6*points, 3)."""
     if int(points) != points or points < 2:
