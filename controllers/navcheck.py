@@ -65,6 +65,14 @@ FLOAT_BITS = 1000.0
 """The float bound is ``k <= FLOAT_BITS / log2(G)`` (reasoning above)."""
 
 
+def _bounds(free_radius: float, lengths: Any, u_max: Any, dt: float
+            ) -> tuple[float, float, float]:
+    """``(barrier bound, float bound, step s)`` of the two bounds above."""
+    step = float(max(u_max[0], u_max[1])) * float(dt)
+    gamma_max = float(np.sum(4.0 + 4.0 * (np.asarray(lengths, float) / free_radius) ** 2))
+    return STEP_LAYER * free_radius / step, FLOAT_BITS / float(np.log2(gamma_max)), step
+
+
 def k_max(free_radius: float, lengths: Any, u_max: Any, dt: float) -> float:
     """The largest k a run's law can move with (see the two bounds above).
 
@@ -74,22 +82,28 @@ def k_max(free_radius: float, lengths: Any, u_max: Any, dt: float) -> float:
         u_max: The law's limits ``(3,)`` (m/s, m/s, rad/s).
         dt: The control period (s).
     """
-    step = float(max(u_max[0], u_max[1])) * float(dt)
-    gamma_max = float(np.sum(4.0 + 4.0 * (np.asarray(lengths, float) / free_radius) ** 2))
-    return max(1.0, min(STEP_LAYER * free_radius / step, FLOAT_BITS / np.log2(gamma_max)))
+    barrier, floats, _ = _bounds(free_radius, lengths, u_max, dt)
+    return max(1.0, min(barrier, floats))
 
 
-def check_k_bound(k: float | str, bound: float) -> None:
-    """Refuse a given k above :func:`k_max`'s bound in one line (``"auto"`` passes).
+def check_k_bound(k: float | str, free_radius: float, lengths: Any, u_max: Any,
+                  dt: float) -> None:
+    """Refuse a given k above :func:`k_max` in one line (``"auto"`` passes); same arguments.
 
     Raises:
-        ScenarioError: naming the value and the accepted range.
+        ScenarioError: naming the value, the accepted range and the bound that set it.
     """
-    if k != AUTO and float(k) > bound:
-        raise ScenarioError(f"navigation.k = {float(k):g} is too large for this scenario: give "
-                            f"1 <= k <= {bound:.4g} or k = \"auto\" (above it the sampled law "
-                            f"steps over the obstacles' barrier or its gradient underflows; "
-                            f"docs/navigation.md \"The largest k\")")
+    bound = k_max(free_radius, lengths, u_max, dt)
+    if k == AUTO or float(k) <= bound:
+        return
+    barrier, floats, step = _bounds(free_radius, lengths, u_max, dt)
+    why = (f"the law steps up to {step * 1e3:.3g} mm a period (u_max dt) and the obstacles' "
+           f"barrier, {free_radius * 1e3:.3g} mm / (2 k) deep, is thinner above it"
+           if barrier <= floats else "above it float64 cannot resolve the gradient far from "
+                                     "the goal")
+    raise ScenarioError(f"navigation.k = {float(k):g} is too large for this scenario: give "
+                        f"1 <= k <= {bound:.4g} or k = \"auto\" ({why}; docs/navigation.md "
+                        f"\"The largest k\")")
 
 
 @dataclass(frozen=True)

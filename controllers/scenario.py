@@ -644,15 +644,20 @@ def _check_settings(scen: Scenario | MultiScenario, free_radius: float) -> None:
         raise ScenarioError(f"simulation.t_end = {scen.simulation.t_end:g} s is shorter than one "
                             f"control period, controller.dt = {scen.controller.dt:g} s")
     if scen.navigation.kind != TRANSFORMATION:
-        check_k_bound(scen.navigation.k, k_bound(scen))
+        check_k_bound(scen.navigation.k, *_bound_terms(scen))
+
+
+def _bound_terms(scen: Scenario | MultiScenario) -> tuple[float, Any, Any, float]:
+    """What k's bound depends on: rho, the heading lengths, u_max and the control period."""
+    nav = scen.with_k(1.0)
+    lengths = nav.heading_lengths if isinstance(nav, MultiNavigationFunction) else \
+        [nav.heading_length]
+    return scen.world.free_radius, lengths, scen.controller.u_max, scen.controller.dt
 
 
 def k_bound(scen: Scenario | MultiScenario) -> float:
     """The largest k this scenario's law can move with (:func:`controllers.navcheck.k_max`)."""
-    nav = scen.with_k(1.0)
-    lengths = nav.heading_lengths if isinstance(nav, MultiNavigationFunction) else \
-        [nav.heading_length]
-    return k_max(scen.world.free_radius, lengths, scen.controller.u_max, scen.controller.dt)
+    return k_max(*_bound_terms(scen))
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
