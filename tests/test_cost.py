@@ -54,7 +54,7 @@ def test_run_counts_match_the_calibration_and_the_axes():
 
 def test_a_study_of_100_robots_is_refused_before_it_starts(tmp_path, capsys):
     _refused(capsys, ["study", "--robots", "100", "--out", str(tmp_path / "o")],
-             "study of 100 robots", "--allow-long", "h (within a factor of 2)")
+             "study of 100 robots", "--allow-long", "h (CPU time, +-20 %)")
     assert not (tmp_path / "o").exists()
 
 

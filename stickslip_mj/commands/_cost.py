@@ -19,20 +19,22 @@ from stickslip_mj.maps.measure import Timing
 from stickslip_mj.sweep import THREADS, Scheduler
 from stickslip_mj.viz.video import MAX_RENDER_S, duration_text
 
-SIM_COST_S = 6.5
-"""One core's seconds per simulated second of one robot (timestep 2 us): the closed loop's
-5.9-6.9 s (benchmarks/closed_loop.py, docs/closed_loop.md "Cost"), and the study's 255 core-s
-for 39 simulated s (docs/study.md "Cost"). benchmarks/command_cost.py compares the estimates
-with the CPU time the commands take: docs/reliability.md "Cost estimates" gives the ratio (the
-estimate's accuracy)."""
+SIM_COST_S = 9.0
+"""One core's CPU seconds per simulated second of one robot (timestep 2 us), measured by
+benchmarks/command_cost.py on this 2-core machine under load (docs/reliability.md "Cost
+estimates"): calibrate, errormap and a one-robot study took 9.5, 10.4 and 10.2 CPU s per
+simulated s, about 8.5-9.3 after their ~3 s of start-up. benchmarks/closed_loop.py measured
+5.9-6.9 s of wall per simulated s of the closed loop on a quieter machine (docs/closed_loop.md
+"Cost"): the constant is the loaded machine's, so the estimate errs long where it is quiet."""
 
 __all__ = ["axis_runs", "calibration_runs", "cores", "guard", "simulated_seconds"]
 
 MAX_COST_S = MAX_RENDER_S
 """The longest estimated run a command starts without ``--allow-long`` (an hour, as render's)."""
 
-ACCURACY = "within a factor of 2"
-"""How close the estimate was to the measured time (docs/reliability.md "Cost estimates")."""
+ACCURACY = "CPU time, +-20 %"
+"""How close the estimate was to the measured CPU time: 0.87-0.95 of it for the three jobs of
+benchmarks/command_cost.py; wall time on a machine shared with other work was 3-6x the CPU."""
 
 
 def cores(sched: Scheduler, tasks: int) -> int:
