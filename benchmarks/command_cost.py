@@ -1,7 +1,7 @@
 """The heavy commands' cost estimates against the CPU time they take (issue 26 item 2).
 
 Runs small ``calibrate``, ``errormap`` and ``study`` jobs on one thread as subprocesses and
-prints, for each, the estimate the command printed (simulated s x
+prints, for each, the estimate the command makes (simulated s x
 :data:`stickslip_mj.commands._cost.SIM_COST_S`) beside the child's CPU time (user + sys, which
 a loaded machine inflates less than wall time) and their ratio. The CPU time includes the ~3 s
 of imports and model building of every command, so the smallest jobs read high. Usage::
@@ -22,14 +22,18 @@ from pathlib import Path
 from stickslip_mj.commands import _cost
 
 ROOT = Path(__file__).resolve().parents[1]
+# (name, argv, --out, runs, closed-loop s): the estimate is _cost's, as the command makes it.
 JOBS = (
-    ("calibrate --grid 4", ["calibrate", "--grid", "4", "--nthread", "1"], "m.npz"),
+    ("calibrate --grid 4", ["calibrate", "--grid", "4", "--nthread", "1"], "m.npz",
+     _cost.calibration_runs(4), 0.0),
     ("errormap --grid 3 --axis-points 2", ["errormap", "--plane", "xy", "--grid", "3",
-                                           "--axis-points", "2", "--nthread", "1"], "e"),
+                                           "--axis-points", "2", "--nthread", "1"], "e",
+     9 + _cost.axis_runs(2), 0.0),
     ("study 1 robot, grid 2, 2 points, 0.5 s", ["study", "--robots", "1", "--grid", "2",
                                                 "--axis-points", "2", "--t-end", "0.5",
                                                 "--scenario", "physics_short",
-                                                "--nthread", "1"], "s"),
+                                                "--nthread", "1"], "s",
+     _cost.calibration_runs(2) + _cost.axis_runs(2), 2 * 0.5),
 )
 
 
@@ -47,15 +51,12 @@ def main() -> None:
     print("| job | estimate (s) | CPU (s) | wall (s) | CPU / estimate |")
     print("|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
-        for name, argv, out in JOBS:
+        for name, argv, out, runs, loop in JOBS:
+            est = _cost.simulated_seconds(runs, loop) * _cost.SIM_COST_S
             c0, t0 = _cpu(), time.perf_counter()
-            p = subprocess.run([*cmd, *argv, "--out", str(Path(tmp) / out)], env=env,
-                               capture_output=True, text=True, check=True)
+            subprocess.run([*cmd, *argv, "--out", str(Path(tmp) / out)], env=env,
+                           capture_output=True, text=True, check=True)
             cpu, wall = _cpu() - c0, time.perf_counter() - t0
-            line = next(x for x in p.stderr.splitlines() if x.startswith("estimate:"))
-            est = float(line.split(" is about ")[1].split(" ")[0])
-            unit = line.split(" is about ")[1].split(" ")[1]
-            est *= {"s": 1, "min": 60, "h": 3600}[unit]
             print(f"| {name} | {est:.3g} | {cpu:.3g} | {wall:.3g} | {cpu / est:.2f} |",
                   flush=True)
 

@@ -138,7 +138,8 @@ def test_the_cost_guard_refuses_exactly_over_an_hour(data, cost, allow, json, tm
     if wall > _cost.MAX_COST_S and not allow:
         assert rc == 2 and "--allow-long" in err and f"({runs} runs)" in err
     else:
-        assert ran and (json or err.startswith("estimate: errormap"))
+        printed = wall > _cost.NOTE_S and not json
+        assert ran and err.startswith("estimate: errormap") == printed
 
 
 @pytest.mark.parametrize("argv, needle", [

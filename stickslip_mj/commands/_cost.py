@@ -29,6 +29,10 @@ simulated s, about 8.5-9.3 after their ~3 s of start-up. benchmarks/closed_loop.
 
 __all__ = ["axis_runs", "calibration_runs", "cores", "guard", "simulated_seconds"]
 
+NOTE_S = 60.0
+"""An estimate over this is printed (stderr) before the run, as render's note; a shorter job's
+refusals stay one line."""
+
 MAX_COST_S = MAX_RENDER_S
 """The longest estimated run a command starts without ``--allow-long`` (an hour, as render's)."""
 
@@ -56,7 +60,7 @@ def simulated_seconds(runs: int, episodes_s: float = 0.0) -> float:
 
 def guard(what: str, simulated_s: float, ncores: int, *, allow_long: bool, fix: str,
           quiet: bool = False) -> float:
-    """Print the estimate (stderr) and refuse one over :data:`MAX_COST_S` without --allow-long.
+    """Print an estimate over :data:`NOTE_S` (stderr); refuse one over :data:`MAX_COST_S`.
 
     Args:
         what: The job, e.g. ``"calibrate --grid 10"``.
@@ -65,6 +69,8 @@ def guard(what: str, simulated_s: float, ncores: int, *, allow_long: bool, fix: 
         allow_long: ``--allow-long`` was given.
         fix: What to lower instead, e.g. ``"lower --grid"``.
         quiet: Print nothing (``--json``).
+
+    A job over :data:`MAX_COST_S` runs only with ``allow_long``.
 
     Returns:
         The estimated wall time, s.
@@ -79,6 +85,6 @@ def guard(what: str, simulated_s: float, ncores: int, *, allow_long: bool, fix: 
     if wall > MAX_COST_S and not allow_long:
         raise UserError(f"{text}, over {duration_text(MAX_COST_S)}; {fix}, or give "
                         f"--allow-long to run it anyway")
-    if not quiet:
+    if wall > NOTE_S and not quiet:
         print(f"estimate: {text}", file=sys.stderr)
     return wall
