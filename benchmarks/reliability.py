@@ -386,6 +386,7 @@ def run_cases(make_cases, doc: str, labels: dict[int, str] | None = None) -> Non
     ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("--code", default=str(ROOT), help="the source tree to test")
     ap.add_argument("--work", default=None, help="folder for the prepared resume folders")
+    ap.add_argument("--only", default=None, help="run only the cases whose name holds this")
     args = ap.parse_args()
     env = dict(os.environ, PYTHONPATH=args.code, MPLBACKEND="Agg",
                MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
@@ -396,6 +397,8 @@ def run_cases(make_cases, doc: str, labels: dict[int, str] | None = None) -> Non
     counts: dict[str, int] = {}
     by_item: dict[int, dict[str, int]] = {}
     for k, case in enumerate(make_cases(work)):
+        if args.only is not None and args.only not in case.name:
+            continue
         d = Path(tempfile.mkdtemp(prefix=f"case{k}-", dir=work))
         extra = case.setup(d) if case.setup else []
         cmd = [sys.executable, "-c", case.code] if case.code else [*STICKSLIP, *case.argv,

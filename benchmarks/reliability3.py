@@ -127,8 +127,14 @@ def cases(work: Path) -> list[Case]:
         "{"), "sweep.json")
     resume("sweep.json a list", "rc", CALIBRATE, lambda r: (r / "sweep.json").write_text(
         "[1, 2]"), "sweep.json")
-    resume("sweep.json grid changed", "rc", CALIBRATE, lambda r: (r / "sweep.json").write_text(
-        (r / "sweep.json").read_text().replace('"grid": 2', '"grid": 3')), "grid")
+    resume("sweep.json fingerprint changed", "rc", CALIBRATE, lambda r: (
+        r / "sweep.json").write_text((r / "sweep.json").read_text().replace(
+            '"fingerprint": "', '"fingerprint": "0')), "other settings")
+    # The settings in words only name the difference; the fingerprint decides (valid).
+    resume("sweep.json settings text edited (valid)", "rc", CALIBRATE, lambda r: (
+        r / "sweep.json").write_text((r / "sweep.json").read_text().replace('"grid": 2',
+                                                                           '"grid": 3')), "")
+    out[-1].valid = True
     resume("sweep.json a FIFO", "rc", CALIBRATE, lambda r: ((r / "sweep.json").unlink(),
                                                              os.mkfifo(r / "sweep.json")),
            "sweep.json")
