@@ -154,8 +154,10 @@ def cases(work: Path) -> list[Case]:
     render("robots = 0", [("z.npz", dict(robot=0, robots=0))], "robots")
     render("robot -1", [("m.npz", dict(robot=-1, robots=2))], "robot")
     render("robot 1.5", [("h.npz", dict(robot=1.5, robots=2))], "robot")
-    render("two presets", [("a_robot0.npz", dict(run, robot=0)),
-                           ("a_robot1.npz", dict(run, robot=1, preset="nominal"))], "preset")
+    render("robots of two presets (valid)", [("a_robot0.npz", dict(run, robot=0)),
+                                             ("a_robot1.npz", dict(run, robot=1,
+                                                                   preset="nominal"))], "")
+    out[-1].valid = True  # each robot of a team may have its own preset
 
     # 6. paths: FIFOs, long and odd names, files where folders go, loops.
     def fifo_map(d: Path):
@@ -172,7 +174,7 @@ def cases(work: Path) -> list[Case]:
     def file_out(d: Path):
         (d / "f").write_text("x")
         return ["--scenario", "short", "--out", str(d / "f")]
-    add(Case("--out an existing file", 6, NAV, setup=file_out, needle="not a folder"))
+    add(Case("--out an existing file", 6, NAV, setup=file_out, needle="existing file"))
 
     def under_file(d: Path):
         (d / "f").write_text("x")
@@ -186,10 +188,11 @@ def cases(work: Path) -> list[Case]:
     add(Case("--scenario a symlink loop", 6, NAV, setup=loop, needle="a.toml"))
     add(Case("--scenario with a newline", 6, [*NAV, "--scenario", "sh\nort"], needle="sh"))
     add(Case("--out of 4100 bytes", 6, [*NAV, "--scenario", "short", "--out",
-                                        "/".join(["b" * 200] * 20) + "/x"], needle="4096"))
+                                        "/".join(["b" * 200] * 20) + "/x"],
+             needle="give a shorter path"))
     add(Case("--resume a long name", 6, [*STUDY, "--resume", LONG], needle="255"))
     add(Case("--scenario a folder", 6, [*NAV, "--out", "o"],
-             setup=lambda d: ["--scenario", str(d)], needle="folder"))
+             setup=lambda d: ["--scenario", str(d)], needle="is a folder"))
 
     # 7. the Gymnasium environment's keywords and actions (the library: UserError).
     env = ("import numpy as np\nfrom stickslip_mj.errors import UserError\n"
@@ -210,7 +213,7 @@ def cases(work: Path) -> list[Case]:
             ("collision_penalty NaN", base + ", collision_penalty=float('nan')", "",
              "collision_penalty"),
             ("scenario k = 1e6", "scenario=K, t_end=0.03", "", "<= 2"),
-            ("action of shape (2,)", base, "    e.step(np.zeros(2))", "shape"),
+            ("action of shape (2,)", base, "    e.step(np.zeros(2))", "3 finite"),
             ("action NaN", base, "    e.step(np.array([np.nan, 0.0, 0.0]))", "finite"),
             ("reset seed 'a'", base, "    e.reset(seed='a')", "seed")):
         code = env.format(args=args, then=then)
@@ -225,8 +228,9 @@ def cases(work: Path) -> list[Case]:
     add(Case("kinematic --preset nominal", 8, [*NAV, "--scenario", "short", "--preset",
                                                 "nominal"], needle="--preset",
              setup=lambda d: ["--out", str(d / "o")]))
-    add(Case("kinematic --t-end 1", 8, [*NAV, "--scenario", "short", "--t-end", "1"],
-             needle="--t-end", setup=lambda d: ["--out", str(d / "o")]))
+    add(Case("kinematic --t-end 0.1 (valid: its duration)", 8, [
+        *NAV, "--scenario", "short", "--t-end", "0.1", "--no-figures"], valid=True,
+        setup=lambda d: ["--out", str(d / "o")]))
     add(Case("--workers with threads", 8, [*CALIBRATE, "--workers", "3"], needle="--workers",
              setup=lambda d: ["--out", str(d / "m.npz")]))
     add(Case("render --fps with --no-video", 8, ["render"], needle="--fps", setup=lambda d: [

@@ -669,6 +669,9 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     p = Path(path)
     try:
         text = p.read_bytes().decode("utf-8-sig")  # a byte-order mark (some editors) is dropped
+    except IsADirectoryError:
+        raise ScenarioError(f"scenario {str(p)!r} is a folder; give a scenario TOML file or a "
+                            f"shipped scenario's name") from None
     except OSError as exc:
         raise ScenarioError(f"cannot read scenario {str(p)!r}: {exc.strerror}") from None
     except UnicodeDecodeError:

@@ -175,9 +175,13 @@ class NavigateEnv(gymnasium.Env):
             The observation and the info dict.
 
         Raises:
-            UserError: an unknown option or a start that is not free.
+            UserError: a seed that is not a whole number >= 0 (or None), an unknown option or a
+                start that is not free.
         """
-        super().reset(seed=seed)
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)
+                                 or seed < 0):
+            raise UserError(f"seed = {seed!r} is not accepted; give a whole number >= 0 or None")
+        super().reset(seed=None if seed is None else int(seed))
         options = dict(options or {})
         unknown = sorted(set(options) - {"start"})
         if unknown:

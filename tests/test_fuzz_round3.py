@@ -162,3 +162,26 @@ def test_kinematic_t_end_sets_the_run(tmp_path, capsys):
     assert _cli(argv, capsys)[0] == 0
     log = read_kinematic_log(tmp_path / "o" / "short_kinematic_favoured.npz")
     assert log.arrays["t"][-1] == pytest.approx(0.05)
+
+
+@pytest.mark.parametrize("seed", ["a", -1, True, 1.5, np.float64(2.0)])
+def test_env_reset_refuses_a_seed_that_is_not_a_whole_number(seed):
+    from stickslip_mj.env import NavigateEnv
+
+    env = NavigateEnv(scenario="physics_short", t_end=0.03)
+    with pytest.raises(UserError, match="seed = .* is not accepted"):
+        env.reset(seed=seed)
+    env.reset(seed=np.int64(3))  # numpy's integers are whole numbers
+
+
+def test_a_path_whose_outputs_would_pass_path_max_is_refused_first(tmp_path, capsys):
+    deep = "/".join(["b" * 200] * 20) + "/x"  # every component and the text itself fit
+    rc, err, _ = _cli(["navigate", "--scenario", "short", "--out", str(tmp_path / deep)],
+                      capsys)
+    assert rc == 2 and "give a shorter path" in err and not any(tmp_path.iterdir())
+
+
+def test_a_folder_given_as_the_scenario_is_named_so(tmp_path, capsys):
+    rc, err, _ = _cli(["navigate", "--scenario", str(tmp_path), "--out",
+                       str(tmp_path / "o")], capsys)
+    assert rc == 2 and "is a folder; give a scenario TOML file" in err

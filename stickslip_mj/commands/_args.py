@@ -163,10 +163,28 @@ def output_file(flag: str, path: str | os.PathLike, *, suffix: str | None = None
         raise UserError(f"{flag} {text!r}: give a file name ending in {suffix}")
     if p.is_dir():
         raise UserError(f"{flag} {text!r} is an existing folder; give a file name")
+    _room(flag, p, TEMP_ROOM)
     if p.exists() and not os.access(p, os.W_OK):
         raise UserError(f"{flag} {text!r}: the file cannot be overwritten (permission denied)")
     _creatable(flag, p)
     return p
+
+
+# What a command adds below the path it is given, bytes: a file is written as a hidden temporary
+# beside it (".NAME.XXXXXXXX", files.atomic_path); a folder's outputs go through a hidden staging
+# folder inside it (".stickslip-staging-XXXXXXXX", outputs.output_set) under names of at most
+# NAME_MAX bytes.
+TEMP_ROOM = 16
+FOLDER_ROOM = 32 + 255
+
+
+def _room(flag: str, p: pathlib.Path, room: int) -> None:
+    """Refuse a path whose outputs (``room`` bytes more, from /) would pass :data:`PATH_MAX`."""
+    full = len(os.fsencode(os.path.abspath(p)))
+    if full + room >= PATH_MAX:
+        raise UserError(f"{flag} {_short(str(p))}: the path is {full} bytes long from /, and "
+                        f"what is written there needs {room} more of the {PATH_MAX - 1} bytes "
+                        f"a path may have here; give a shorter path")
 
 
 def output_dir(flag: str, path: str | os.PathLike) -> pathlib.Path:
@@ -181,6 +199,7 @@ def output_dir(flag: str, path: str | os.PathLike) -> pathlib.Path:
     p = pathlib.Path(text)
     if p.exists() and not p.is_dir():
         raise UserError(f"{flag} {text!r} is an existing file; give a folder")
+    _room(flag, p, FOLDER_ROOM)
     if p.is_dir():
         _writable(flag, p, p)
     else:
