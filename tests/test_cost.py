@@ -30,17 +30,19 @@ def test_the_estimate_and_its_refusal(capsys):
     # 100 runs of one measurement duration on one core: over a minute, printed.
     sim = _cost.simulated_seconds(100, 2.0)
     assert sim == pytest.approx(100 * Timing().duration + 2.0)
-    wall = _cost.guard("job", sim, 1, allow_long=False, fix="lower it")
-    assert wall == pytest.approx(sim * _cost.SIM_COST_S) and wall > _cost.NOTE_S
-    assert capsys.readouterr().err.startswith("estimate: job: ")
-    # Under a minute: nothing printed, so a later refusal stays one line.
-    assert _cost.guard("job", 1.0, 1, allow_long=False, fix="") < _cost.NOTE_S
-    assert capsys.readouterr().err == ""
+    line = _cost.guard("job", sim, 1, allow_long=False, fix="lower it")
+    wall = sim * _cost.SIM_COST_S
+    assert wall > _cost.NOTE_S and line.startswith("estimate: job: ")
+    assert f"about {wall / 60:.3g} min" in line
+    _cost.say(line)
+    assert capsys.readouterr().err == line + "\n"
+    # Under a minute: nothing to print, so a later refusal stays one line.
+    assert _cost.guard("job", 1.0, 1, allow_long=False, fix="") is None
     hours = 2 * _cost.MAX_COST_S / _cost.SIM_COST_S  # two hours on one core
     with pytest.raises(UserError, match="over 1 h; lower it, or give --allow-long"):
         _cost.guard("job", hours, 1, allow_long=False, fix="lower it")
-    assert _cost.guard("job", hours, 1, allow_long=True, fix="", quiet=True) > _cost.MAX_COST_S
-    assert capsys.readouterr().err == ""
+    assert _cost.guard("job", hours, 1, allow_long=True, fix="", quiet=True) is None
+    assert _cost.guard("job", hours, 1, allow_long=True, fix="").startswith("estimate:")
 
 
 def test_cores():

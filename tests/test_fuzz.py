@@ -169,6 +169,8 @@ def check(argv: list[str], root: Path, capsys) -> int:
     after = _listing(root)
     if rc == 0:
         _accepted_out_is_sound(argv)
+    if would_run:  # a long job's estimate (commands._cost) is printed as its workers start
+        err = "".join(f"{x}\n" for x in err.splitlines() if not x.startswith("estimate: "))
     if rc == 2 or would_run:
         assert err.count("\n") == (1 if rc == 2 else 0), (argv, err)
         assert after == before, (argv, set(after) ^ set(before))

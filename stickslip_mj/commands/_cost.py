@@ -59,8 +59,8 @@ def simulated_seconds(runs: int, episodes_s: float = 0.0) -> float:
 
 
 def guard(what: str, simulated_s: float, ncores: int, *, allow_long: bool, fix: str,
-          quiet: bool = False) -> float:
-    """Print an estimate over :data:`NOTE_S` (stderr); refuse one over :data:`MAX_COST_S`.
+          quiet: bool = False) -> str | None:
+    """Refuse an estimate over :data:`MAX_COST_S`; the line to print for one over :data:`NOTE_S`.
 
     Args:
         what: The job, e.g. ``"calibrate --grid 10"``.
@@ -73,7 +73,8 @@ def guard(what: str, simulated_s: float, ncores: int, *, allow_long: bool, fix: 
     A job over :data:`MAX_COST_S` runs only with ``allow_long``.
 
     Returns:
-        The estimated wall time, s.
+        ``"estimate: ..."`` for :func:`say` once the job's workers are up (so that a refusal
+        before, as a scheduler that cannot be reached, stays one line), or None.
 
     Raises:
         UserError: One line with the estimate, its basis and the fix.
@@ -85,6 +86,10 @@ def guard(what: str, simulated_s: float, ncores: int, *, allow_long: bool, fix: 
     if wall > MAX_COST_S and not allow_long:
         raise UserError(f"{text}, over {duration_text(MAX_COST_S)}; {fix}, or give "
                         f"--allow-long to run it anyway")
-    if wall > NOTE_S and not quiet:
-        print(f"estimate: {text}", file=sys.stderr)
-    return wall
+    return f"estimate: {text}" if wall > NOTE_S and not quiet else None
+
+
+def say(line: str | None) -> None:
+    """Print :func:`guard`'s line on stderr (nothing for None)."""
+    if line is not None:
+        print(line, file=sys.stderr)

@@ -60,12 +60,13 @@ def run(args: argparse.Namespace) -> int:
     _args.output_file("--out", out, suffix=".npz")
     sched = _sweep.scheduler(args)
     runs = _cost.calibration_runs(args.grid)
-    _cost.guard(f"calibrate --grid {args.grid} ({runs} runs)", _cost.simulated_seconds(runs),
-                _cost.cores(sched, runs), allow_long=args.allow_long, fix="lower --grid",
-                quiet=args.json)
+    estimate = _cost.guard(f"calibrate --grid {args.grid} ({runs} runs)",
+                           _cost.simulated_seconds(runs), _cost.cores(sched, runs),
+                           allow_long=args.allow_long, fix="lower --grid", quiet=args.json)
     built = build_model(args.preset)
     with _sweep.sweeper(sched) as sweeper, \
             Progress(f"calibrate {args.preset}", enabled=not args.json) as progress:
+        _cost.say(estimate)
         measurer = swept_measure(sweeper, resume=_sweep.resume_dir(args),
                                  settings=dict(preset=args.preset, grid=args.grid))
         inv = calibrate(built, grid=args.grid, nthread=args.nthread, progress=progress,
@@ -110,11 +111,13 @@ def _run_whole(args: argparse.Namespace) -> int:
     built = build_model(args.preset)
     inverse = InverseMap.for_model(built)
     runs = len(whole_space_requests(inverse.u_limits)[0])
-    _cost.guard(f"calibrate --space whole ({runs} runs)", _cost.simulated_seconds(runs),
-                _cost.cores(sched, runs), allow_long=args.allow_long,
-                fix="give --scheduler local or a cluster's address", quiet=args.json)
+    estimate = _cost.guard(f"calibrate --space whole ({runs} runs)",
+                           _cost.simulated_seconds(runs), _cost.cores(sched, runs),
+                           allow_long=args.allow_long,
+                           fix="give --scheduler local or a cluster's address", quiet=args.json)
     with _sweep.sweeper(sched) as sweeper, \
             Progress(f"whole space {args.preset}", enabled=not args.json) as progress:
+        _cost.say(estimate)
         measurer = swept_measure(sweeper, resume=_sweep.resume_dir(args),
                                  settings=dict(preset=args.preset, space="whole",
                                                drive=args.drive))

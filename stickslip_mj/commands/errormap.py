@@ -70,11 +70,13 @@ def run(args: argparse.Namespace) -> int:
     span = tuple(args.span) if args.span else None
     plane_requests(inv, args.plane, args.grid, span)  # refuse bad spans before any work
     runs = args.grid ** 2 + _cost.axis_runs(args.axis_points)
-    _cost.guard(f"errormap --grid {args.grid} --axis-points {args.axis_points} ({runs} runs)",
-                _cost.simulated_seconds(runs), _cost.cores(sched, runs),
-                allow_long=args.allow_long, fix="lower --grid or --axis-points", quiet=args.json)
+    what = f"errormap --grid {args.grid} --axis-points {args.axis_points} ({runs} runs)"
+    estimate = _cost.guard(what, _cost.simulated_seconds(runs), _cost.cores(sched, runs),
+                           allow_long=args.allow_long, fix="lower --grid or --axis-points",
+                           quiet=args.json)
     with _sweep.sweeper(sched) as sweeper, \
             Progress(f"errormap {args.plane}", enabled=not args.json) as progress:
+        _cost.say(estimate)
         measurer = swept_measure(sweeper, resume=_sweep.resume_dir(args),
                                  settings=dict(preset=args.preset, plane=args.plane,
                                                grid=args.grid, span=span,

@@ -83,13 +83,14 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--scenario {args.scenario!r}: {exc}") from None
     runs = _cost.calibration_runs(args.grid) + _cost.axis_runs(args.axis_points)
     episodes = len(CONTROLLERS) * settings.t_end
-    _cost.guard(f"study of {robots} robots ({runs} runs and {episodes:g} s of closed loop "
-                f"each)", robots * sum(simulated(settings)),
-                _cost.cores(sched, robots * (runs + len(CONTROLLERS))),
-                allow_long=args.allow_long,
-                fix="lower --robots, --grid, --axis-points or --t-end", quiet=args.json)
+    what = f"study of {robots} robots ({runs} runs and {episodes:g} s of closed loop each)"
+    estimate = _cost.guard(what, robots * sum(simulated(settings)),
+                           _cost.cores(sched, robots * (runs + len(CONTROLLERS))),
+                           allow_long=args.allow_long,
+                           fix="lower --robots, --grid, --axis-points or --t-end", quiet=args.json)
     with _sweep.sweeper(sched) as sweeper, \
             Progress(f"study of {robots} robots", enabled=not args.json) as progress:
+        _cost.say(estimate)
         result = run_study(sweeper, range(robots), settings, progress=progress,
                            resume=_sweep.resume_dir(args))
     data = dict(result.as_dict(), engine=engine.versions())
