@@ -11,13 +11,19 @@ from pathlib import Path
 from controllers import CONTROLLERS
 from stickslip_mj import engine
 from stickslip_mj.closed_loop.scenario import load_scenario
-from stickslip_mj.commands import _args, _sweep
+from stickslip_mj.commands import _args, _cost, _sweep
 from stickslip_mj.errors import UserError
 from stickslip_mj.maps.calibration import DEFAULT_GRID
 from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS, DEFAULT_MARGIN
 from stickslip_mj.outputs import json_text, output_set
 from stickslip_mj.progress import Progress
-from stickslip_mj.study import DEFAULT_ROBOTS, StudyResult, run_study, study_settings
+from stickslip_mj.study import (
+    DEFAULT_ROBOTS,
+    StudyResult,
+    run_study,
+    simulated,
+    study_settings,
+)
 from stickslip_mj.viz.plots import save_figure
 from stickslip_mj.viz.plots_study import plot_study
 
@@ -75,8 +81,16 @@ def run(args: argparse.Namespace) -> int:
                                   axis_points=args.axis_points, margin=args.margin)
     except UserError as exc:
         raise UserError(f"--scenario {args.scenario!r}: {exc}") from None
+    runs = _cost.calibration_runs(args.grid) + _cost.axis_runs(args.axis_points)
+    episodes = len(CONTROLLERS) * settings.t_end
+    what = f"study of {robots} robots ({runs} runs and {episodes:g} s of closed loop each)"
+    estimate = _cost.guard(what, robots * sum(simulated(settings)),
+                           _cost.cores(sched, robots * (runs + len(CONTROLLERS))),
+                           allow_long=args.allow_long,
+                           fix="lower --robots, --grid, --axis-points or --t-end", quiet=args.json)
     with _sweep.sweeper(sched) as sweeper, \
             Progress(f"study of {robots} robots", enabled=not args.json) as progress:
+        _cost.say(estimate)
         result = run_study(sweeper, range(robots), settings, progress=progress,
                            resume=_sweep.resume_dir(args))
     data = dict(result.as_dict(), engine=engine.versions())
