@@ -11,7 +11,15 @@ import numpy as np
 
 from controllers.directions import HalfDirections, axes, half_directions
 from controllers.errors import ScenarioError
+from controllers.line_search import LineSearch
 from controllers.navigation import NavigationFunction
+from controllers.shaping import (  # re-exported: the laws' potential
+    Shaping,
+    body_gradient,
+    body_gradient_and_log_phi,
+    log_shaped,
+    to_body_frame,
+)
 from controllers.step_bound import StepBound
 
 
@@ -63,15 +71,6 @@ def rotation(theta: np.ndarray | float) -> np.ndarray:
     )
 
 
-class Shaping(StrEnum):
-    """Which potential the laws descend (both have the same critical points and goal Hessian)."""
-
-    NONE = "none"
-    """phi itself, as in the paper."""
-    LOG = "log"
-    """psi = -log(1 - phi): grad phi / (1 - phi), which undoes phi's flatness far from the goal."""
-
-
 class Saturation(StrEnum):
     """How a law saturates at the drive limits (issue 10's fair comparison gives both laws one).
 
@@ -85,44 +84,6 @@ class Saturation(StrEnum):
     """``x / (a + x)`` for both; the whole-space law scales its vector by ``a / (a + |g~|)``."""
     CLIP = "clip"
     """The hard clip for both; the favoured law's speed is ``u_max min(1, |p_k| / a)``."""
-
-
-def body_gradient(
-    nav: NavigationFunction, q: np.ndarray, shaping: Shaping | str = Shaping.NONE
-) -> np.ndarray:
-    """Body-frame gradient g = R(theta)^T grad V, shape ``(n, 3)`` (1/m, 1/m, 1/rad).
-
-    ``V`` is phi, or ``-log(1 - phi)`` with ``Shaping.LOG`` (0 outside the free set).
-    """
-    grad = nav.gradient(q)
-    if Shaping(shaping) is Shaping.LOG:
-        grad = log_shaped(grad, nav.log_value(q))
-    return to_body_frame(grad, q[..., 2])
-
-
-def log_shaped(grad: np.ndarray, log_phi: np.ndarray) -> np.ndarray:
-    """Gradient of ``-log(1 - phi)`` from ``grad phi`` and ``log phi``: ``grad phi / (1 - phi)``.
-
-    Args:
-        grad: Gradients of phi, shape ``(n, ..., 3)``.
-        log_phi: Log of phi at the same configurations, shape ``(n,)`` (one value per row).
-
-    Returns:
-        The shaped gradient, shaped like ``grad``; 0 where phi rounds to 1 (outside the free set).
-    """
-    one_minus = -np.expm1(log_phi)
-    one_minus = one_minus.reshape(one_minus.shape + (1,) * (grad.ndim - one_minus.ndim))
-    ok = np.broadcast_to(one_minus > 0, grad.shape)
-    return np.divide(grad, one_minus, out=np.zeros_like(grad), where=ok)
-
-
-def to_body_frame(grad: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """``R(theta)^T grad`` for world-frame gradients ``(..., 3)`` and headings ``(...)`` (rad)."""
-    c, s = np.cos(theta), np.sin(theta)
-    return np.stack(
-        [c * grad[..., 0] + s * grad[..., 1], -s * grad[..., 0] + c * grad[..., 1], grad[..., 2]],
-        axis=-1,
-    )
 
 
 def _check_limits(u_max: object, a: float) -> np.ndarray:
@@ -379,6 +340,8 @@ class FavouredController:
             ``x / (a + x)`` (its own, ``OWN``, and ``RATIONAL``).
         step_bound: None (the paper's law), or a :class:`~controllers.step_bound.StepBound`
             that scales each command down where one period could reach an obstacle.
+        line_search: None (the paper's law), or a :class:`~controllers.line_search.LineSearch`
+            that shortens a held command whose step would not lower V (Armijo).
     """
 
     nav: NavigationFunction
@@ -390,6 +353,7 @@ class FavouredController:
     directions: HalfDirections | str | list = "axes"
     saturation: Saturation = Saturation.OWN
     step_bound: StepBound | None = None
+    line_search: LineSearch | None = None
     table: DirectionTable = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -425,12 +389,17 @@ class FavouredController:
         higher. At a critical point (g = 0) u = 0 and the code is 0.
         """
         q = np.atleast_2d(np.asarray(q, dtype=float))
-        g = body_gradient(self.nav, q, self.shaping)
+        if self.line_search is None:
+            g, log_phi = body_gradient(self.nav, q, self.shaping), None
+        else:
+            g, log_phi = body_gradient_and_log_phi(self.nav, q, self.shaping)
         t, d = self.table, self.directions
         u, k = half_direction_law(
             g, t.normals, t.u_max, t.a, t.weight, lines=d.lines, hysteresis=self.hysteresis,
             previous=None if previous is None else d.indices(previous),
             clip=self.saturation is Saturation.CLIP)
+        if self.line_search is not None:
+            u = self.line_search.apply(self.nav, self.shaping, q, u, g, log_phi)
         if self.step_bound is not None:
             u = self.step_bound.apply(q, u)
         return u, d.codes(k)
@@ -458,6 +427,7 @@ class WholeSpaceController:
         saturation: :attr:`Saturation.RATIONAL` for eq. (5)'s shape on the whole vector;
             otherwise the hard clip alone (its own, ``OWN``, and ``CLIP``).
         step_bound: As :attr:`FavouredController.step_bound`.
+        line_search: As :attr:`FavouredController.line_search`.
     """
 
     nav: NavigationFunction
@@ -466,6 +436,7 @@ class WholeSpaceController:
     shaping: Shaping = Shaping.NONE
     saturation: Saturation = Saturation.OWN
     step_bound: StepBound | None = None
+    line_search: LineSearch | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "u_max", _check_limits(self.u_max, self.a))
@@ -490,8 +461,13 @@ class WholeSpaceController:
         q = np.atleast_2d(np.asarray(q, dtype=float))
         rational = ((self.a, _axis_scale(self.nav, Argmax.RATE))
                     if self.saturation is Saturation.RATIONAL else None)
-        u = whole_space_law(body_gradient(self.nav, q, self.shaping), self.gain, self.u_max,
-                            rational=rational)
+        if self.line_search is None:
+            g, log_phi = body_gradient(self.nav, q, self.shaping), None
+        else:
+            g, log_phi = body_gradient_and_log_phi(self.nav, q, self.shaping)
+        u = whole_space_law(g, self.gain, self.u_max, rational=rational)
+        if self.line_search is not None:
+            u = self.line_search.apply(self.nav, self.shaping, q, u, g, log_phi)
         if self.step_bound is not None:
             u = self.step_bound.apply(q, u)
         return u, np.full(len(q), -1)

@@ -18,6 +18,7 @@ from controllers.laws import (
     to_body_frame,
     whole_space_law,
 )
+from controllers.line_search import LineSearch
 from controllers.multi import MultiNavigationFunction
 
 
@@ -102,6 +103,9 @@ class MultiFavouredController:
         argmax: Axis selection rule (one for the team).
         shaping: Potential descended (phi, or -log(1 - phi)).
         hysteresis: h >= 1, one or ``(N,)`` (see :class:`~controllers.laws.FavouredController`).
+        line_search: None (the paper's law), or a :class:`~controllers.line_search.LineSearch`
+            that shortens the team's held step where it would not lower V (one factor for all
+            robots, so each keeps its axis and sign).
     """
 
     nav: MultiNavigationFunction
@@ -110,6 +114,7 @@ class MultiFavouredController:
     argmax: Argmax = Argmax.RATE
     shaping: Shaping = Shaping.NONE
     hysteresis: float | np.ndarray = 1.0
+    line_search: LineSearch | None = None
 
     def __post_init__(self) -> None:
         n = self.nav.n_robots
@@ -156,7 +161,10 @@ class MultiFavouredController:
             hysteresis=np.broadcast_to(self.hysteresis, (m, n)).reshape(-1),
             previous=prev,
         )
-        return u.reshape(m, n, 3), j.reshape(m, n)
+        u = u.reshape(m, n, 3)
+        if self.line_search is not None:  # on the joint step: V is the team's
+            u = self.line_search.apply(self.nav, self.shaping, q, u, g.reshape(m, n, 3))
+        return u, j.reshape(m, n)
 
 
 @dataclass(frozen=True)
@@ -172,12 +180,14 @@ class MultiWholeSpaceController:
         u_max: Drive limits ``(3,)`` or ``(N, 3)`` (m/s, m/s, rad/s).
         a: Gain constant (1/m), one or ``(N,)``.
         shaping: Potential descended.
+        line_search: As :attr:`MultiFavouredController.line_search`.
     """
 
     nav: MultiNavigationFunction
     u_max: np.ndarray
     a: float | np.ndarray = 1.0
     shaping: Shaping = Shaping.NONE
+    line_search: LineSearch | None = None
 
     def __post_init__(self) -> None:
         n = self.nav.n_robots
@@ -208,8 +218,10 @@ class MultiWholeSpaceController:
             g,
             np.broadcast_to(self.gain, (m, n, 3)).reshape(-1, 3),
             np.broadcast_to(self.u_max, (m, n, 3)).reshape(-1, 3),
-        )
-        return u.reshape(m, n, 3), np.full((m, n), -1)
+        ).reshape(m, n, 3)
+        if self.line_search is not None:
+            u = self.line_search.apply(self.nav, self.shaping, q, u, g.reshape(m, n, 3))
+        return u, np.full((m, n), -1)
 
 
 def multi_a_for_period(

@@ -15,6 +15,7 @@ from controllers.directions import PHYSICS, HalfDirections, axes, half_direction
 from controllers.errors import ScenarioError
 from controllers.kinematic import step_count
 from controllers.laws import Argmax, FavouredController, Saturation, Shaping, WholeSpaceController
+from controllers.line_search import LineSearch
 from controllers.multi import MultiNavigationFunction
 from controllers.multi_laws import MultiFavouredController, MultiWholeSpaceController
 from controllers.multi_world import MultiRobotWorld
@@ -54,8 +55,10 @@ transformation to a point world (:class:`~controllers.TransformationNavigation`,
 DEFAULTS = ("tool", "paper")
 """``[navigation] defaults``: this tool's (k = "auto", shaping "log") or the paper's (k = 4,
 shaping "none"); keys given in the file override either."""
-PAPER_DEFAULTS = {"navigation": {"k": 4.0}, "controller": {"shaping": "none"}}
-"""What ``defaults = "paper"`` sets where the file does not: the paper's k and its law on phi."""
+PAPER_DEFAULTS = {"navigation": {"k": 4.0},
+                  "controller": {"shaping": "none", "line_search": False}}
+"""What ``defaults = "paper"`` sets where the file does not: the paper's k and its law on phi,
+sampled as written (no line search)."""
 
 
 @dataclass(frozen=True)
@@ -84,7 +87,8 @@ class ControllerSettings:
     (the set shipped with the physics map, given by the caller) or a tuple of 3-vectors of the
     scaled body velocity space (:class:`~controllers.HalfDirections`). ``saturation``: how both
     laws saturate, ``"own"`` (each its own, the paper's), ``"rational"`` or ``"clip"``
-    (:class:`~controllers.Saturation`).
+    (:class:`~controllers.Saturation`). ``line_search``: shorten a held command whose step
+    would not lower V (:mod:`controllers.line_search`; the paper's defaults turn it off).
     """
 
     u_max: tuple[float, float, float] = (1e-2, 1e-2, 0.5)
@@ -95,6 +99,7 @@ class ControllerSettings:
     directions: str | tuple[tuple[float, float, float], ...] = field(
         default="axes", metadata={"parse": lambda val, where: directions_setting(val, where)})
     saturation: str = "own"
+    line_search: bool = True
 
 
 @dataclass(frozen=True)
@@ -185,6 +190,7 @@ class Scenario:
         # the clearance (controllers.step_bound); the Rimon-Koditschek law is the paper's.
         bound = StepBound(self.world, c.dt, self.error_model()) \
             if isinstance(nav, TransformationNavigation) else None
+        search = LineSearch(c.dt) if c.line_search else None
         if kind == "favoured":
             dirs = c.directions
             if dirs == PHYSICS and physics_directions is not None:
@@ -193,11 +199,12 @@ class Scenario:
                 nav, np.asarray(c.u_max), c.a, Argmax(c.argmax), Shaping(c.shaping),
                 directions=half_directions(
                     list(dirs) if isinstance(dirs, tuple) else dirs, "controller.directions"),
-                saturation=Saturation(c.saturation), step_bound=bound,
+                saturation=Saturation(c.saturation), step_bound=bound, line_search=search,
             )
         if kind == "whole-space":
             return WholeSpaceController(nav, np.asarray(c.u_max), c.a, Shaping(c.shaping),
-                                        Saturation(c.saturation), step_bound=bound)
+                                        Saturation(c.saturation), step_bound=bound,
+                                        line_search=search)
         raise ScenarioError(f"controller must be one of {', '.join(CONTROLLERS)}, got {kind!r}")
 
     def error_model(self) -> PaperError:
@@ -266,11 +273,13 @@ class MultiScenario:
         """
         nav = nav or self.navigation_function()
         c = self.controller
+        search = LineSearch(c.dt) if c.line_search else None
         if kind == "favoured":
             return MultiFavouredController(nav, np.asarray(c.u_max), c.a, Argmax(c.argmax),
-                                           Shaping(c.shaping))
+                                           Shaping(c.shaping), line_search=search)
         if kind == "whole-space":
-            return MultiWholeSpaceController(nav, np.asarray(c.u_max), c.a, Shaping(c.shaping))
+            return MultiWholeSpaceController(nav, np.asarray(c.u_max), c.a, Shaping(c.shaping),
+                                             line_search=search)
         raise ScenarioError(f"controller must be one of {', '.join(CONTROLLERS)}, got {kind!r}")
 
     def error_model(self) -> PaperError:
@@ -393,8 +402,8 @@ def directions_setting(val: object, where: str) -> str | tuple[tuple[float, ...]
 def settings(cls: type, tab: dict[str, Any], where: str) -> Any:
     """A settings dataclass from a table: unknown keys refused, types from the field defaults.
 
-    Tuple defaults take that many finite numbers, strings a string, integers an integer >= 1
-    (>= 0 for ``seed``), floats a finite number; ranges are the caller's to check. A field with
+    Tuple defaults take that many finite numbers, strings a string, booleans true or false,
+    integers an integer >= 1 (>= 0 for ``seed``), floats a finite number; ranges are the caller's to check. A field with
     a ``"parse"`` entry in its metadata is read by that function ``(value, "where.key")``.
     """
     names = {f.name: f for f in fields(cls)}
@@ -413,7 +422,11 @@ def settings(cls: type, tab: dict[str, Any], where: str) -> Any:
             if not isinstance(val, str):
                 raise ScenarioError(f"{where}.{key} must be a string, got {_short(val)}")
             kwargs[key] = val
-        elif isinstance(default, int) and not isinstance(default, bool):
+        elif isinstance(default, bool):
+            if not isinstance(val, bool):
+                raise ScenarioError(f"{where}.{key} must be true or false, got {_short(val)}")
+            kwargs[key] = val
+        elif isinstance(default, int):
             low = 0 if key == "seed" else 1
             if isinstance(val, bool) or not isinstance(val, int) or val < low:
                 raise ScenarioError(f"{where}.{key} must be an integer >= {low}, got "

@@ -142,6 +142,9 @@ def make_controllers(scenario: PhysicsScenario, kinds: Sequence[str], u_max: np.
         if c.step_bound is not None:  # the transformation kind: bounded per control period
             c = dataclasses.replace(c, step_bound=dataclasses.replace(c.step_bound,
                                                                       dt=control_period))
+        if c.line_search is not None:  # its steps are held for the loop's control period
+            c = dataclasses.replace(c, line_search=dataclasses.replace(c.line_search,
+                                                                        dt=control_period))
         if kind == "favoured":
             c = dataclasses.replace(c, hysteresis=max(PHYSICS_HYSTERESIS,
                                                       getattr(c, "hysteresis", 1.0)))

@@ -272,6 +272,9 @@ def run_team_physics(scenario: PhysicsMultiScenario, kind: str = "favoured", *,
                                       target=GOAL_DECAY_PER_PERIOD))
     try:
         law = dataclasses.replace(scenario.make_multi_controller(kind, nav), u_max=u_max, a=a)
+        if law.line_search is not None:  # held for the loop's control period
+            law = dataclasses.replace(law, line_search=dataclasses.replace(
+                law.line_search, dt=settings.control_period))
         if kind == "favoured":
             law = dataclasses.replace(law, hysteresis=np.maximum(PHYSICS_HYSTERESIS,
                                                                  law.hysteresis))
