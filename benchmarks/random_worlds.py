@@ -8,9 +8,12 @@ before the run; ``-log(1 - phi)`` shaping; Section IV error, seed 0; 30 s), and 
 settings (``[navigation] defaults = "paper"``: k = 4, the law on phi itself): there the check
 refuses most worlds; they are also run anyway (the check bypassed) to show what a user got.
 Prints arrival within 100 um, time to 100 um, clearance and collisions per settings and law.
+Every run stops at arrival (all robots within 100 um) or at 30 s; the clearance is the
+smallest up to there.
 
     .venv/bin/python benchmarks/random_worlds.py [--one 200] [--team 50] [--jobs 1]
-        [--settings defaults,paper,transformation] [--tables-from LOG]
+        [--from-one 0] [--from-team 0] [--settings defaults,paper,transformation]
+        [--tables-from LOG [LOG ...]]
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ from controllers import (  # noqa: E402
     simulate,
     simulate_multi,
 )
+from controllers.kinematic import REACH_DISTANCE  # noqa: E402
 from controllers.random_scenarios import ONE_ROBOT, TEAM, random_scenario  # noqa: E402
 
 SETTINGS = ("defaults", "paper", "transformation", "transformation-unbounded")
@@ -67,8 +71,8 @@ def _run(scen, nav, law: str, team: bool, bounded: bool = True) -> dict:
     ctrl = scen.make_controller(law, nav)
     if not bounded:
         ctrl = dataclasses.replace(ctrl, step_bound=None)
-    r = simulate(scen.world, nav, ctrl, scen.error_model(),
-                 q0=scen.start, dt=c.dt, t_end=scen.simulation.t_end, seed=0)
+    r = simulate(scen.world, nav, ctrl, scen.error_model(), q0=scen.start, dt=c.dt,
+                 t_end=scen.simulation.t_end, seed=0, stop_distance=REACH_DISTANCE)
     return {"t100": r.time_to_100um_s, "clearance": r.min_clearance_m, "collided": r.collided}
 
 
@@ -127,23 +131,28 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--one", type=int, default=200, help="one-robot worlds (seeds 0..n-1)")
     ap.add_argument("--team", type=int, default=50, help="three-robot worlds (seeds 0..n-1)")
+    ap.add_argument("--from-one", type=int, default=0,
+                    help="first one-robot seed (resume a cut-short run: seeds from..one-1)")
+    ap.add_argument("--from-team", type=int, default=0, help="first team seed, likewise")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes")
     ap.add_argument("--settings", default=",".join(SETTINGS),
                     help=f"comma-separated subset of {', '.join(SETTINGS)}")
-    ap.add_argument("--tables-from", metavar="LOG",
-                    help="print the tables of the 'row' lines of an earlier run's output "
-                         "(one cut short included) and exit")
+    ap.add_argument("--tables-from", metavar="LOG", nargs="+",
+                    help="print the tables of the 'row' lines of earlier runs' outputs "
+                         "(cut-short and resumed ones included) and exit")
     args = ap.parse_args()
     if args.tables_from:
-        with open(args.tables_from, encoding="utf-8") as f:
-            rows = [ast.literal_eval(line[4:]) for line in f if line.startswith("row {")]
+        rows = []
+        for log in args.tables_from:
+            with open(log, encoding="utf-8") as f:
+                rows += [ast.literal_eval(line[4:]) for line in f if line.startswith("row {")]
         _tables(rows)
         return
     which = tuple(s for s in args.settings.split(",") if s)
     if not set(which) <= set(SETTINGS):
         raise SystemExit(f"--settings: one or more of {', '.join(SETTINGS)}, got {args.settings}")
-    tasks = [(s, False, which) for s in range(args.one)] + \
-        [(s, True, which) for s in range(args.team)]
+    tasks = [(s, False, which) for s in range(args.from_one, args.one)] + \
+        [(s, True, which) for s in range(args.from_team, args.team)]
     t0 = time.perf_counter()
     rows = []
     with Pool(args.jobs) as pool:

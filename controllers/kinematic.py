@@ -151,14 +151,17 @@ def simulate(
     dt: float = 0.01,
     t_end: float = 20.0,
     seed: int | None = 0,
+    stop_distance: float | None = None,
 ) -> KinematicResult:
     """Simulate one run of model (2) (favoured law) or model (1) (whole-space law).
 
     Both models read ``q' = R(theta) (u + e(u))``; for the favoured law ``u = u o sigma_j`` has
     one non-zero entry, which is model (2). The law is sampled every ``dt`` and held (zero-order
     hold) with one error draw per interval; the pose is advanced exactly (:func:`se2_step`), so
-    ``dt`` is the control period and the only time discretisation. The run stops at ``t_end`` or
-    at the first sample where the robot disc touches an obstacle or the boundary.
+    ``dt`` is the control period and the only time discretisation. The run stops at ``t_end``,
+    at the first sample where the robot disc touches an obstacle or the boundary, or (with
+    ``stop_distance``) at the first sample within that distance of the goal; up to there a
+    stopped run is the full run's, bit for bit.
 
     Args:
         world: The sphere world (for clearance).
@@ -171,6 +174,7 @@ def simulate(
         dt: Control period (s).
         t_end: Duration (s).
         seed: Seed of the :class:`numpy.random.Generator`; equal seeds give identical runs.
+        stop_distance: Stop once the distance to the goal is at most this (m); None: never.
 
     Returns:
         The sampled trajectory and its summary.
@@ -191,7 +195,9 @@ def simulate(
         if world.clearance(q[i, :2]) <= 0:
             collided, n = True, i
             break
-        if i == steps:
+        if i == steps or (stop_distance is not None
+                          and np.linalg.norm(q[i, :2] - nav.goal[:2]) <= stop_distance):
+            n = i
             break
         e[i] = err.sample(cmd, rng)[0]
         q[i + 1] = se2_step(q[i : i + 1], cmd + e[i : i + 1], dt)[0]

@@ -216,3 +216,19 @@ def test_many_random_starts_converge_without_collision():
     assert total >= 200
     print(f"reached {reached} of {total}")
     assert reached >= 0.98 * total
+
+
+def test_a_run_stopped_at_arrival_is_the_full_run_cut_there():
+    # paper_sim's whole-space run arrives at 4.45 s; 5 s covers it. The stopped run must end at
+    # the first sample within the distance and agree with the full run up to there, bit for bit
+    # (same draws in the same order), with the same time to 100 um.
+    nav = SCEN.navigation_function()
+    ctrl = SCEN.make_controller("whole-space", nav)
+    run = dict(q0=SCEN.start, dt=SCEN.controller.dt, t_end=5.0, seed=0)
+    full = simulate(SCEN.world, nav, ctrl, SCEN.error_model(), **run)
+    cut = simulate(SCEN.world, nav, ctrl, SCEN.error_model(), stop_distance=REACH_DISTANCE, **run)
+    assert full.time_to_100um_s is not None and cut.time_to_100um_s == full.time_to_100um_s
+    assert cut.t[-1] == full.time_to_100um_s and cut.distance[-1] <= REACH_DISTANCE
+    n = len(cut.t)
+    np.testing.assert_array_equal(cut.pose, full.pose[:n])
+    np.testing.assert_array_equal(cut.u, full.u[:n])
