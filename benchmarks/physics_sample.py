@@ -6,8 +6,9 @@ and hysteresis: ``stickslip navigate --model physics``), both laws in one batch,
 defaults and, with ``--settings defaults,paper``, the paper's (``defaults = "paper"``; a k = 4
 the check refuses is reported as refused and not run). Each run stops once the true distance is
 under 100 um (``[physics] stop_distance``) or at ``--t-end``. Prints one line per world and law:
-arrived, time to 100 um, closest clearance, contact; with the kinematic run of the same world
-(its own u_max, Section IV error) beside it.
+arrived, time to 100 um, time to half the start's distance (a horizon that fits where arrival
+does not), closest clearance, contact; with the kinematic run of the same world (its own
+u_max, Section IV error, 30 s) beside it.
 
     .venv/bin/python benchmarks/physics_sample.py [--seeds 0,1,2] [--t-end 10]
         [--settings defaults]
@@ -40,6 +41,12 @@ def _scenario(seed: int, settings: str, t_end: float):
     return scenario_from_dict(data, name=f"world{seed}")
 
 
+def _half(t, distance) -> str:
+    """The first instant (s) at which the distance is half the start's, or "-"."""
+    hit = t[distance <= 0.5 * distance[0]]
+    return f"{hit[0]:.2f}" if len(hit) else "-"
+
+
 def main() -> None:
     """Run the sample and print a table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -47,9 +54,11 @@ def main() -> None:
     ap.add_argument("--t-end", type=float, default=10.0, help="physics horizon, s")
     ap.add_argument("--settings", default="defaults", help="defaults and/or paper")
     args = ap.parse_args()
-    print("| world | settings | law | k | physics: arrived, t (s) | clearance (mm) | contact "
-          "| kinematic: arrived, t (s) | clearance (mm) | wall s |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| world | settings | law | k | start distance (mm) | physics: arrived, t (s) "
+          f"| left at {args.t_end:g} s (mm) | t to half (s) | clearance (mm) | contact "
+          f"| kinematic: arrived, t (s) | left at {args.t_end:g} s (mm) | t to half (s) "
+          "| clearance (mm) | wall s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for seed in (int(s) for s in args.seeds.split(",")):
         for settings in args.settings.split(","):
             scen = _scenario(seed, settings, args.t_end)
@@ -61,7 +70,8 @@ def main() -> None:
                 continue
             kin = {law: simulate(scen.world, nav, scen.make_controller(law, nav),
                                  scen.error_model(), q0=scen.start, dt=scen.controller.dt,
-                                 t_end=scen.simulation.t_end, seed=0) for law in CONTROLLERS}
+                                 t_end=scen.simulation.t_end, seed=0, stop_distance=REACH)
+                   for law in CONTROLLERS}
             t0 = time.perf_counter()
             try:
                 results = run_physics(scen, CONTROLLERS, nthread=1)
@@ -75,9 +85,13 @@ def main() -> None:
                     f"no ({1e3 * r.final_distance_m:.1f} mm left)"
                 k = kin[law]
                 kt = "no" if k.time_to_100um_s is None else f"yes, {k.time_to_100um_s:.2f}"
-                print(f"| {seed} | {settings} | {law} | {verdict.k:g} | {phys} | "
+                at = k.distance[min(len(k.t) - 1, int(round(args.t_end / scen.controller.dt)))]
+                print(f"| {seed} | {settings} | {law} | {verdict.k:g} | "
+                      f"{1e3 * float(r.distance[0]):.1f} | {phys} | "
+                      f"{1e3 * r.final_distance_m:.2f} | {_half(r.t, r.distance)} | "
                       f"{1e3 * float(r.clearance.min()):.2f} | {'yes' if r.collided else 'no'} | "
-                      f"{kt} | {1e3 * k.min_clearance_m:.2f} | {wall:.0f} |", flush=True)
+                      f"{kt} | {1e3 * float(at):.2f} | {_half(k.t, k.distance)} | "
+                      f"{1e3 * k.min_clearance_m:.2f} | {wall:.0f} |", flush=True)
 
 
 if __name__ == "__main__":

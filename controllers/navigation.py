@@ -332,6 +332,24 @@ CRITICAL_RTOL = 1e-9
 nondegenerate critical point, gets there in a few steps from 1e-9)."""
 
 
+def grid_candidates(nav: NavigationFunction, g: PlaneGrid) -> np.ndarray:
+    """Grid points ``(c, 2)`` (indices into ``g.xs``, ``g.ys``) below their 8 neighbours in L.
+
+    The goal's cell excluded; these are what :func:`check_k` descends from.
+    """
+    n = len(g.xs)
+    with np.errstate(invalid="ignore"):
+        lv = np.where(g.free.ravel(), nav.k * g.lg - g.lb, np.inf).reshape(g.free.shape)
+    padded = np.pad(lv, 1, constant_values=np.inf)
+    is_min = g.free.copy()
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            if dx or dy:
+                nb = padded[1 + dx : 1 + dx + n, 1 + dy : 1 + dy + n]
+                is_min &= lv < nb
+    return np.argwhere(is_min & ~g.near_goal)
+
+
 def descend_ratio(nav: NavigationFunction, p0: np.ndarray, *, max_steps: int = 500
                   ) -> tuple[np.ndarray, str]:
     """Descend L (:func:`ratio_terms`) from ``p0`` to a critical point or the goal.
@@ -408,18 +426,7 @@ def check_k(nav: NavigationFunction, *, resolution: int = 301,
     """
     g = grid if grid is not None else plane_grid(nav, resolution)
     xs, ys, h, free = g.xs, g.ys, g.spacing_m, g.free
-    n = len(xs)
-    flat = free.ravel()
-    with np.errstate(invalid="ignore"):
-        lv = np.where(flat, nav.k * g.lg - g.lb, np.inf).reshape(free.shape)
-    padded = np.pad(lv, 1, constant_values=np.inf)
-    is_min = free.copy()
-    for dx in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            if dx or dy:
-                nb = padded[1 + dx : 1 + dx + n, 1 + dy : 1 + dy + n]
-                is_min &= lv < nb
-    cand = np.argwhere(is_min & ~g.near_goal)
+    cand = grid_candidates(nav, g)
     spurious: list[tuple[float, float]] = []
     for i, j in cand:
         p, why = descend_ratio(nav, np.array([xs[i], ys[j]]))
