@@ -13,13 +13,7 @@ from controllers.directions import HalfDirections, axes, half_directions
 from controllers.errors import ScenarioError
 from controllers.line_search import LineSearch
 from controllers.navigation import NavigationFunction
-from controllers.shaping import (  # re-exported: the laws' potential
-    Shaping,
-    body_gradient,
-    body_gradient_and_log_phi,
-    log_shaped,
-    to_body_frame,
-)
+from controllers.shaping import Shaping, body_gradient, body_gradient_and_log_phi
 from controllers.step_bound import StepBound
 
 

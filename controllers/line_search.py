@@ -1,4 +1,4 @@
-"""Sufficient decrease for a sampled law: a held command is shortened where its step would not descend.
+"""Sufficient decrease for a sampled law: a held command shortened where its step would not descend.
 
 Proposition 1 bounds the continuous flow, ``V' = g . u < 0``. The laws are sampled: a command
 is held for ``dt``, and where V has a valley narrower than one step the full step can land on

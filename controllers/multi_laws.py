@@ -9,17 +9,10 @@ from typing import Protocol
 import numpy as np
 
 from controllers.errors import ScenarioError
-from controllers.laws import (
-    Argmax,
-    Shaping,
-    check_hysteresis,
-    favoured_law,
-    log_shaped,
-    to_body_frame,
-    whole_space_law,
-)
+from controllers.laws import Argmax, check_hysteresis, favoured_law, whole_space_law
 from controllers.line_search import LineSearch
 from controllers.multi import MultiNavigationFunction
+from controllers.shaping import Shaping, log_shaped, to_body_frame
 
 
 class MultiController(Protocol):

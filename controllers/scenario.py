@@ -403,8 +403,9 @@ def settings(cls: type, tab: dict[str, Any], where: str) -> Any:
     """A settings dataclass from a table: unknown keys refused, types from the field defaults.
 
     Tuple defaults take that many finite numbers, strings a string, booleans true or false,
-    integers an integer >= 1 (>= 0 for ``seed``), floats a finite number; ranges are the caller's to check. A field with
-    a ``"parse"`` entry in its metadata is read by that function ``(value, "where.key")``.
+    integers an integer >= 1 (>= 0 for ``seed``), floats a finite number; ranges are the
+    caller's to check. A field with a ``"parse"`` entry in its metadata is read by that
+    function ``(value, "where.key")``.
     """
     names = {f.name: f for f in fields(cls)}
     unknown = sorted(set(tab) - set(names))

@@ -26,7 +26,9 @@ def test_random_world_4_no_longer_collides(law):
     # long enough for both: the unbounded run collides at 0.09 s (whole-space) and 0.16 s
     # (favoured); the bounded whole-space run is within 0.05 mm of the wall from 0.25 s on.
     scen, nav = _seed4()
-    ctrl = scen.make_controller(law, nav)
+    # the bound alone: the line search (controllers/line_search.py, on by default) also
+    # shortens a sampled step that would leave the free set, which is not the bound's proof
+    ctrl = dataclasses.replace(scen.make_controller(law, nav), line_search=None)
     assert ctrl.step_bound is not None
     run = dict(q0=scen.start, dt=scen.controller.dt, t_end=0.5, seed=0)
     free = simulate(scen.world, nav, dataclasses.replace(ctrl, step_bound=None),
