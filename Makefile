@@ -37,10 +37,11 @@ demo: setup
 	@$(ENGINE)
 	MUJOCO_GL=egl $(BIN)/stickslip demo --out stickslip-out
 
-# The suite on every core; the nine tests marked slow (each about 20 s or more of one core:
+# The suite on every core; the ten tests marked slow (each about 20 s or more of one core:
 # Section V with its camera, 30 kinematic random starts, the errormap CLI end to end, a one-robot
 # study, the navigate and render fuzzers, two robots side by side, the rendered camera's
-# statistics, a strict xfail's calibration round trip) run in `make test-all`.
+# statistics, two strict xfails: a calibration round trip and (3)-(4) between the sweep's
+# points) run in `make test-all`.
 test: setup
 	@$(ENGINE)
 	MUJOCO_GL=egl $(BIN)/python -m pytest -q -n auto --dist worksteal -m "not slow"

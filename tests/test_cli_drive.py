@@ -47,21 +47,38 @@ def test_json_summary_and_trajectory(tmp_path, capsys):
     (["--set", "numerics.integrator=Leapfrog"], "implicitfast, Euler"),
     (["--set", "numerics.solver=Dantzig"], "Newton, CG, PGS"),
 ])
-def test_bad_input_is_one_line_and_nonzero(args, needle, tmp_path):
+def test_bad_input_is_one_line_and_nonzero(args, needle, tmp_path, capsys):
+    # In this process, through the console script's own entry point (an argparse refusal exits
+    # through SystemExit there); the next test runs one case as a real process.
     base = {"--axis": "x", "--frequency": "500", "--amplitude": "100", "--duration": "0.01",
             "--preset": "nominal"}
     for k, v in zip(args[::2], args[1::2], strict=True):
         base[k] = v
     out = tmp_path / "x.npz"
     argv = [a for kv in base.items() for a in kv] + ["--out", str(out)]
-    r = subprocess.run([sys.executable, "-m", "stickslip_mj.cli", "drive", *argv],
-                       capture_output=True, text=True, timeout=120)
-    assert r.returncode != 0
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1, r.stderr
+    try:
+        rc = main(["drive", *argv])
+    except SystemExit as exc:
+        rc = exc.code
+    err = capsys.readouterr().err
+    assert rc not in (0, None)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
     assert needle in lines[0]
-    assert "Traceback" not in r.stderr
+    assert "Traceback" not in err
     assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_bad_input_in_a_real_process_is_one_line_and_exit_2(tmp_path):
+    out = tmp_path / "x.npz"
+    r = subprocess.run([sys.executable, "-m", "stickslip_mj.cli", "drive", "--axis", "x",
+                        "--frequency", "nan", "--amplitude", "100", "--duration", "0.01",
+                        "--out", str(out)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "frequency nan" in lines[0], r.stderr
+    assert "Traceback" not in r.stderr and not list(tmp_path.iterdir())
 
 
 def test_set_changes_the_physics_it_names(capsys):

@@ -43,6 +43,7 @@ def sweep(built, inv):
     return req, measure_requests(built, inv, req, nthread=2)
 
 
+@pytest.mark.slow  # 23 s of one core (its own sweep) for an open question: make test-all runs it
 @pytest.mark.xfail(strict=True, reason="model 0.3.0: at u_x = 7.6 mm/s the lateral error is "
                    "5.9% of u_x against the sweep's c_yx = 4.7%: the 3-point sweep's c does "
                    "not bound the speeds between its points (left open; docs/contact.md)")
