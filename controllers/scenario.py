@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-import math
-import tomllib
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -28,107 +26,32 @@ from controllers.navcheck import (
     start_requests,
 )
 from controllers.navigation import NavigationFunction
+from controllers.scenario_settings import (
+    CONTROLLERS,
+    DEFAULTS,
+    MAX_HEADING_LENGTH,
+    NAVIGATION_KINDS,
+    PAPER_DEFAULTS,
+    TRANSFORMATION,
+    ControllerSettings,
+    ErrorSettings,
+    NavigationSettings,
+    SimulationSettings,
+)
 from controllers.step_bound import StepBound
+from controllers.toml_tables import (
+    number,
+    only_keys,
+    read_toml,
+    settings,
+    short_repr,
+    table,
+    vector,
+    workspace_and_obstacles,
+)
 from controllers.transformation import TransformationNavigation
 from controllers.velocity_error import PaperError, Spread
-from controllers.world import MAX_OBSTACLES, Disc, SphereWorld
-
-CONTROLLERS = ("favoured", "whole-space")
-"""The laws a scenario can make (:meth:`Scenario.make_controller`)."""
-
-MAX_HEADING_LENGTH = 10.0
-"""``navigation.heading_length`` at most this many free workspace radii.
-
-L_theta turns a heading error into a length (by default the robot's radius, the arc its rim
-sweeps); at 10 radii a tenth of a radian of heading already weighs as much as the whole
-workspace, and a far longer one overflows the navigation function's heading term.
-"""
-
-
-def k_setting(val: object, where: str) -> float | str:
-    """``[navigation] k``: ``"auto"`` or a finite number >= 1.
-
-    Its upper bound depends on the world and the law's step, so it is checked with the other
-    settings (:func:`k_bound`, :func:`controllers.navcheck.check_k_bound`).
-    """
-    if val == AUTO:
-        return AUTO
-    if not _is_finite(val) or float(val) < 1:  # type: ignore[arg-type]
-        raise ScenarioError(f"{where} must be \"auto\" or a finite number >= 1, got "
-                            f"{_short(val)}")
-    return float(val)  # type: ignore[arg-type]
-
-
-TRANSFORMATION = "transformation"
-NAVIGATION_KINDS = ("rimon-koditschek", TRANSFORMATION)
-"""``[navigation] kind``: the paper's function (k checked or picked) or the navigation
-transformation to a point world (:class:`~controllers.TransformationNavigation`, no k)."""
-DEFAULTS = ("tool", "paper")
-"""``[navigation] defaults``: this tool's (k = "auto", shaping "log") or the paper's (k = 4,
-shaping "none"); keys given in the file override either."""
-PAPER_DEFAULTS = {"navigation": {"k": 4.0},
-                  "controller": {"shaping": "none", "line_search": False}}
-"""What ``defaults = "paper"`` sets where the file does not: the paper's k and its law on phi,
-sampled as written (no line search)."""
-
-
-@dataclass(frozen=True)
-class NavigationSettings:
-    """``[navigation]``: the function, its exponent and heading length, and the defaults.
-
-    Attributes:
-        kind: One of :data:`NAVIGATION_KINDS`.
-        k: Exponent >= 1, or ``"auto"``: the smallest k that passes the check
-            (:mod:`controllers.navcheck`); a given k that fails is refused before the run.
-        heading_length: L_theta (m); None: the robot radius.
-        defaults: One of :data:`DEFAULTS`.
-    """
-
-    k: float | str = field(default=AUTO, metadata={"parse": k_setting})
-    heading_length: float | None = None
-    kind: str = "rimon-koditschek"
-    defaults: str = "tool"
-
-
-@dataclass(frozen=True)
-class ControllerSettings:
-    """``[controller]``: limits (m/s, m/s, rad/s), a (1/m), argmax, shaping, control period (s).
-
-    ``directions``: the favoured law's half-directions, ``"axes"`` (eq. (5)), ``"physics"``
-    (the set shipped with the physics map, given by the caller) or a tuple of 3-vectors of the
-    scaled body velocity space (:class:`~controllers.HalfDirections`). ``saturation``: how both
-    laws saturate, ``"own"`` (each its own, the paper's), ``"rational"`` or ``"clip"``
-    (:class:`~controllers.Saturation`). ``line_search``: shorten a held command whose step
-    would not lower V (:mod:`controllers.line_search`; the paper's defaults turn it off).
-    """
-
-    u_max: tuple[float, float, float] = (1e-2, 1e-2, 0.5)
-    a: float = 1.0
-    argmax: str = "rate"
-    shaping: str = "log"
-    dt: float = 0.01
-    directions: str | tuple[tuple[float, float, float], ...] = field(
-        default="axes", metadata={"parse": lambda val, where: directions_setting(val, where)})
-    saturation: str = "own"
-    line_search: bool = True
-
-
-@dataclass(frozen=True)
-class SimulationSettings:
-    """``[simulation]``: duration (s) and seed of the error draws."""
-
-    t_end: float = 30.0
-    seed: int = 0
-
-
-@dataclass(frozen=True)
-class ErrorSettings:
-    """``[error]``: the Section IV error model (see :class:`~controllers.PaperError`)."""
-
-    c_fav: float = 0.1
-    c_mix: float = 0.6
-    floor: float = 0.0
-    spread: str = "std"
+from controllers.world import SphereWorld
 
 
 @dataclass(frozen=True)
@@ -339,119 +262,6 @@ ROBOT_KEYS = ("radius", "start", "goal")
 """The keys of ``[robot]`` and of each ``[[robots]]`` table this half reads."""
 
 
-def table(data: dict[str, Any], key: str, required: bool) -> dict[str, Any]:
-    """The table ``[key]`` of parsed TOML ({} when absent and not required)."""
-    val = data.get(key)
-    if val is None:
-        if required:
-            raise ScenarioError(f"missing [{key}] table")
-        return {}
-    if not isinstance(val, dict):
-        raise ScenarioError(f"[{key}] must be a table")
-    return val
-
-
-def only_keys(tab: dict[str, Any], known: tuple[str, ...], where: str) -> dict[str, Any]:
-    """``tab`` itself, after refusing any key not in ``known`` (a ScenarioError naming it)."""
-    unknown = sorted(str(k) for k in set(tab) - set(known))
-    if unknown:
-        raise ScenarioError(f"unknown key {where}.{unknown[0]} (known: {', '.join(known)})")
-    return tab
-
-
-def number(tab: dict[str, Any], key: str, where: str) -> float:
-    """``tab[key]`` as a finite float (not a bool), else a ScenarioError naming ``where.key``."""
-    if key not in tab:
-        raise ScenarioError(f"missing {where}.{key}")
-    val = tab[key]
-    if not _is_finite(val):
-        raise ScenarioError(f"{where}.{key} must be a finite number, got {_short(val)}")
-    return float(val)
-
-
-def _is_finite(val: object) -> bool:
-    """A finite int or float (not a bool); an int too large for a float is not."""
-    if isinstance(val, bool) or not isinstance(val, int | float):
-        return False
-    try:
-        return math.isfinite(float(val))
-    except OverflowError:
-        return False
-
-
-def _short(val: object) -> str:
-    """``repr(val)``, cut to 80 characters for a one-line message."""
-    text = repr(val)
-    return text if len(text) <= 80 else text[:77] + "..."
-
-
-def vector(tab: dict[str, Any], key: str, where: str, n: int) -> tuple[float, ...]:
-    """``tab[key]`` as ``n`` finite floats, else a ScenarioError naming ``where.key``."""
-    if key not in tab:
-        raise ScenarioError(f"missing {where}.{key}")
-    val = tab[key]
-    if (
-        not isinstance(val, list)
-        or len(val) != n
-        or not all(_is_finite(v) for v in val)
-    ):
-        raise ScenarioError(f"{where}.{key} must be {n} finite numbers, got {_short(val)}")
-    return tuple(float(v) for v in val)
-
-
-def directions_setting(val: object, where: str) -> str | tuple[tuple[float, ...], ...]:
-    """``[controller] directions``: "axes", "physics", or a positively spanning list of 3-vectors.
-
-    Returns the word, or the unit vectors as a tuple of 3-tuples.
-
-    Raises:
-        ScenarioError: One line naming ``where`` (see :func:`~controllers.half_directions`).
-    """
-    if val == PHYSICS:
-        return PHYSICS  # resolved, or refused, by Scenario.make_controller
-    dirs = half_directions(val, where)
-    return "axes" if dirs.is_axes else tuple(tuple(v) for v in dirs.vectors.tolist())
-
-
-def settings(cls: type, tab: dict[str, Any], where: str) -> Any:
-    """A settings dataclass from a table: unknown keys refused, types from the field defaults.
-
-    Tuple defaults take that many finite numbers, strings a string, booleans true or false,
-    integers an integer >= 1 (>= 0 for ``seed``), floats a finite number; ranges are the
-    caller's to check. A field with a ``"parse"`` entry in its metadata is read by that
-    function ``(value, "where.key")``.
-    """
-    names = {f.name: f for f in fields(cls)}
-    unknown = sorted(set(tab) - set(names))
-    if unknown:
-        raise ScenarioError(f"unknown key {where}.{unknown[0]} (known: {', '.join(names)})")
-    kwargs: dict[str, Any] = {}
-    for key, val in tab.items():
-        default = names[key].default
-        parse = names[key].metadata.get("parse")
-        if parse is not None:
-            kwargs[key] = parse(val, f"{where}.{key}")
-        elif isinstance(default, tuple):
-            kwargs[key] = vector(tab, key, where, len(default))
-        elif isinstance(default, str):
-            if not isinstance(val, str):
-                raise ScenarioError(f"{where}.{key} must be a string, got {_short(val)}")
-            kwargs[key] = val
-        elif isinstance(default, bool):
-            if not isinstance(val, bool):
-                raise ScenarioError(f"{where}.{key} must be true or false, got {_short(val)}")
-            kwargs[key] = val
-        elif isinstance(default, int):
-            low = 0 if key == "seed" else 1
-            if isinstance(val, bool) or not isinstance(val, int) or val < low:
-                raise ScenarioError(f"{where}.{key} must be an integer >= {low}, got "
-                                    f"{_short(val)}")
-            kwargs[key] = val
-        else:
-            kwargs[key] = number(tab, key, where)
-    return cls(**kwargs)
-
-
 def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
                        extensions: tuple[str, ...] | None = None) -> Scenario:
     """Build and validate a :class:`Scenario` from parsed TOML.
@@ -477,7 +287,7 @@ def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
                             "[robot] (stickslip navigate runs several)")
     table(data, "workspace", True)  # a missing [workspace] is named before [robot]
     robot = only_keys(table(data, "robot", True), ROBOT_KEYS, "robot")
-    workspace, discs = _workspace_and_obstacles(data)
+    workspace, discs = workspace_and_obstacles(data)
     world = SphereWorld(workspace, discs, number(robot, "radius", "robot"))
     start = world.check_pose(vector(robot, "start", "robot", 3), "robot.start")
     goal = world.check_pose(vector(robot, "goal", "robot", 3), "robot.goal")
@@ -545,7 +355,7 @@ def multi_scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
     radii = tuple(number(r, "radius", f"robots[{i}]") for i, r in enumerate(robots))
     starts = [vector(r, "start", f"robots[{i}]", 3) for i, r in enumerate(robots)]
     goals = [vector(r, "goal", f"robots[{i}]", 3) for i, r in enumerate(robots)]
-    workspace, discs = _workspace_and_obstacles(data)
+    workspace, discs = workspace_and_obstacles(data)
     world = MultiRobotWorld(workspace, discs, radii)
     scen = MultiScenario(
         world=world,
@@ -590,24 +400,6 @@ def _check_tables(data: object, extensions: tuple[str, ...] | None) -> None:
         raise ScenarioError(f"unknown table [{unknown[0]}] (known: {', '.join(sorted(known))})")
 
 
-def _workspace_and_obstacles(data: dict[str, Any]) -> tuple[Disc, tuple[Disc, ...]]:
-    """``[workspace]`` and ``[[obstacles]]`` as discs (validated as a world by the caller)."""
-    ws = only_keys(table(data, "workspace", True), ("center", "radius"), "workspace")
-    obstacles = data.get("obstacles", [])
-    if not isinstance(obstacles, list) or not all(isinstance(o, dict) for o in obstacles):
-        raise ScenarioError("obstacles must be an array of tables [[obstacles]]")
-    if len(obstacles) > MAX_OBSTACLES:
-        raise ScenarioError(f"{len(obstacles)} obstacles are more than the {MAX_OBSTACLES} a "
-                            f"world may have")
-    for i, o in enumerate(obstacles):
-        only_keys(o, ("center", "radius"), f"obstacles[{i}]")
-    discs = tuple(
-        Disc(vector(o, "center", f"obstacles[{i}]", 2), number(o, "radius", f"obstacles[{i}]"))
-        for i, o in enumerate(obstacles)
-    )
-    return Disc(vector(ws, "center", "workspace", 2), number(ws, "radius", "workspace")), discs
-
-
 def _settings(data: dict[str, Any]) -> dict[str, Any]:
     """The four settings tables, as keyword arguments of a scenario.
 
@@ -618,7 +410,7 @@ def _settings(data: dict[str, Any]) -> dict[str, Any]:
     chosen = nav_tab.get("defaults", "tool")
     if chosen not in DEFAULTS:
         raise ScenarioError(f"navigation.defaults must be one of {', '.join(DEFAULTS)}, got "
-                            f"{_short(chosen)}")
+                            f"{short_repr(chosen)}")
     if chosen == "paper":
         nav_tab = {**PAPER_DEFAULTS["navigation"], **nav_tab}
         ctl_tab = {**PAPER_DEFAULTS["controller"], **ctl_tab}
@@ -680,29 +472,6 @@ def _bound_terms(scen: Scenario | MultiScenario) -> tuple[float, Any, Any, float
 def k_bound(scen: Scenario | MultiScenario) -> float:
     """The largest k this scenario's law can move with (:func:`controllers.navcheck.k_max`)."""
     return k_max(*_bound_terms(scen))
-
-
-def read_toml(path: str | Path) -> dict[str, Any]:
-    """Parse a scenario TOML file.
-
-    Raises:
-        ScenarioError: Missing or unreadable file, not UTF-8, or bad TOML.
-    """
-    p = Path(path)
-    try:
-        text = p.read_bytes().decode("utf-8-sig")  # a byte-order mark (some editors) is dropped
-    except IsADirectoryError:
-        raise ScenarioError(f"scenario {str(p)!r} is a folder; give a scenario TOML file or a "
-                            f"shipped scenario's name") from None
-    except OSError as exc:
-        raise ScenarioError(f"cannot read scenario {str(p)!r}: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise ScenarioError(f"scenario {str(p)!r} is not UTF-8 text") from None
-    try:
-        data = tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, ValueError) as exc:  # ValueError: an integer too long
-        raise ScenarioError(f"scenario {str(p)!r} is not valid TOML: {exc}") from None
-    return data
 
 
 def load_scenario(path: str | Path, *, extensions: tuple[str, ...] | None = None) -> Scenario:

@@ -18,7 +18,7 @@ from typing import Any
 from controllers import MultiScenario, Scenario, ScenarioError, is_multi
 from controllers import multi_scenario_from_dict as controllers_multi_scenario
 from controllers import scenario_from_dict as controllers_scenario
-from controllers.scenario import read_toml, settings, table
+from controllers.toml_tables import read_toml, settings, table
 from stickslip_mj.maps.strategies import DRIVES
 from stickslip_mj.physics.params import PRESET_NAMES, get_preset
 from stickslip_mj.viz.render import MAX_SIZE
