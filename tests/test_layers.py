@@ -20,7 +20,8 @@ PACKAGE = ROOT / "stickslip_mj"
 
 # Layer of each top-level module or sub-package of stickslip_mj, lowest first.
 LAYERS = {
-    "errors": 0, "engine": 0, "resources": 0, "files": 0, "fields": 0, "outputs": 0,
+    "errors": 0, "engine": 0, "resources": 0, "files": 0, "fields": 0, "header_fields": 0,
+    "outputs": 0,
     "progress": 0, "sweep": 0,
     "physics": 1,
     "maps": 2, "validation": 2,
