@@ -1,4 +1,5 @@
-"""Shared fixtures: compiled models of the presets (built once per session), the EGL check."""
+"""Shared fixtures: compiled models of the presets (built once per session), the EGL check, the
+console script run in this process."""
 
 from __future__ import annotations
 
@@ -27,3 +28,24 @@ def egl():
     except render.EGLUnavailableError as exc:
         pytest.skip(f"EGL cannot create an OpenGL context here: {exc}")
     ctx.free()
+
+
+@pytest.fixture
+def cli(capsys):
+    """``stickslip ARGS`` through its entry point in this process: (exit status, stdout, stderr).
+
+    The same code as the console script (an argparse refusal exits through SystemExit there),
+    without the interpreter's start-up of a subprocess (about 3 s here); the tests that a real
+    process prints no traceback keep a subprocess (e.g. tests/test_cli_drive.py).
+    """
+    from stickslip_mj.cli import main
+
+    def run(*args: str) -> tuple[int | None, str, str]:
+        try:
+            rc = main(list(args))
+        except SystemExit as exc:
+            rc = exc.code
+        out, err = capsys.readouterr()
+        return rc, out, err
+
+    return run

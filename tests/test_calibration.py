@@ -167,9 +167,9 @@ def _cli(*args):
                           capture_output=True, text=True)
 
 
-def test_cli_bad_input_is_one_line(tmp_path):
+def test_cli_bad_input_is_one_line(tmp_path, cli):
     for args in (["calibrate", "--grid", "1", "--out", str(tmp_path / "m.npz")],
                  ["calibrate", "--out", str(tmp_path / "m.txt")]):
-        r = _cli(*args)
-        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+        rc, _, err = cli(*args)
+        assert rc == 2 and err.count("\n") == 1, err
     assert not list(tmp_path.iterdir())

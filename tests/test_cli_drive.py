@@ -47,20 +47,15 @@ def test_json_summary_and_trajectory(tmp_path, capsys):
     (["--set", "numerics.integrator=Leapfrog"], "implicitfast, Euler"),
     (["--set", "numerics.solver=Dantzig"], "Newton, CG, PGS"),
 ])
-def test_bad_input_is_one_line_and_nonzero(args, needle, tmp_path, capsys):
-    # In this process, through the console script's own entry point (an argparse refusal exits
-    # through SystemExit there); the next test runs one case as a real process.
+def test_bad_input_is_one_line_and_nonzero(args, needle, tmp_path, cli):
+    # In this process (the `cli` fixture); the next test runs one case as a real process.
     base = {"--axis": "x", "--frequency": "500", "--amplitude": "100", "--duration": "0.01",
             "--preset": "nominal"}
     for k, v in zip(args[::2], args[1::2], strict=True):
         base[k] = v
     out = tmp_path / "x.npz"
     argv = [a for kv in base.items() for a in kv] + ["--out", str(out)]
-    try:
-        rc = main(["drive", *argv])
-    except SystemExit as exc:
-        rc = exc.code
-    err = capsys.readouterr().err
+    rc, _, err = cli("drive", *argv)
     assert rc not in (0, None)
     lines = err.strip().splitlines()
     assert len(lines) == 1, err

@@ -216,12 +216,12 @@ def test_cli_errormap_json_and_files(tmp_path):
                                                      "fig4_error_x.png"]
 
 
-def test_cli_errormap_bad_input(tmp_path):
+def test_cli_errormap_bad_input(tmp_path, cli):
     for args in (["--plane", "xz", "--grid", "3"], ["--plane", "xy", "--grid", "1"],
                  ["--plane", "xy", "--grid", "3", "--span", "1", "1"],
                  ["--plane", "xy", "--grid", "3", "--map", str(tmp_path / "none.npz")]):
-        r = _cli("errormap", *args, "--out", str(tmp_path / "o"))
-        assert r.returncode == 2 and r.stderr.count("\n") == 1, (args, r.stderr)
+        rc, _, err = cli("errormap", *args, "--out", str(tmp_path / "o"))
+        assert rc == 2 and err.count("\n") == 1, (args, err)
     assert not (tmp_path / "o").exists()
 
 
