@@ -1,6 +1,6 @@
 """MuJoCo's step against the exact Coulomb reference where the 1-D reduction holds (rocking off).
 
-The reference (stickslip_mj.physics.reference) has no tilt: it is the robot reduced to one
+The reference (stickslip_mj.validation.reference) has no tilt: it is the robot reduced to one
 axis. With the platform's pitch and roll inertia raised 1000x (the rocking switched off, as in
 benchmarks/reference_check.py) MuJoCo should agree with it; the deficit that remains is the
 friction numerics'. Printed for model 0.2.0's friction rows (damped as the normal row,
@@ -21,10 +21,10 @@ from friction_rows import old_rows
 
 from stickslip_mj.maps.measure import measure
 from stickslip_mj.maps.stickslip_laws import DriveSetting
-from stickslip_mj.physics import reference
 from stickslip_mj.physics.drive import Axis
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.params import get_preset
+from stickslip_mj.validation import reference
 
 FREQUENCIES = (50.0, 150.0, 300.0, 600.0)
 AMPLITUDES = (15.0, 20.0, 40.0, 90.0, 150.0)

@@ -64,10 +64,10 @@ def measure_here(quick: bool, timestep: float | None = None) -> dict:
     from stickslip_mj.maps.errormap import measure_errormap
     from stickslip_mj.maps.measure import Timing, measure
     from stickslip_mj.maps.stickslip_laws import DriveSetting, amplitude_sweep
-    from stickslip_mj.physics import reference as ref
     from stickslip_mj.physics.drive import Axis, AxisCommand
     from stickslip_mj.physics.model import build_model
     from stickslip_mj.physics.params import get_preset
+    from stickslip_mj.validation import reference as ref
 
     # The shipped maps were made on the pinned engine; on another one they warn (once per map).
     # Here that is the point: the same map on both engines isolates the engine.

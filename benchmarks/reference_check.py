@@ -5,7 +5,7 @@
 2. step per cycle against amplitude at a fixed frequency (``--amp-frequency``), both dampings;
 3. the zero-step amplitude: MuJoCo's (largest amplitude with a step below 2% of the full one),
    the reference's exact one (feet held for good,
-   stickslip_mj.physics.reference.zero_step_amplitude)
+   stickslip_mj.validation.reference.zero_step_amplitude)
    and the quasi-static closed form mu M g / (6 k g_v) (== laws.flyback_threshold);
 4. the MuJoCo step's timestep convergence at the three drives of tests/test_reference.py (the
    margin of that test's tolerance): the same drives at half the timestep.
@@ -28,11 +28,11 @@ from matplotlib.figure import Figure
 from stickslip_mj.errors import SimulationError, UserError
 from stickslip_mj.maps.measure import Timing, steady_motion
 from stickslip_mj.maps.stickslip_laws import DriveSetting, back_slip, flyback_threshold
-from stickslip_mj.physics import reference
 from stickslip_mj.physics.drive import Axis, axis_weights, validate_stepping
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.params import Preset, get_preset
 from stickslip_mj.physics.sim import run_open_loop
+from stickslip_mj.validation import reference
 from stickslip_mj.viz.plots import save_figure
 
 FREQUENCIES = (50, 100, 200, 350, 600, 1000, 1400, 2000)

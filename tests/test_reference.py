@@ -1,4 +1,4 @@
-"""The exact Coulomb reference (stickslip_mj.physics.reference) and MuJoCo against it.
+"""The exact Coulomb reference (stickslip_mj.validation.reference) and MuJoCo against it.
 
 The tolerances are derived in the comments; the MuJoCo comparison's come from
 benchmarks/reference_check.py.
@@ -16,9 +16,9 @@ import pytest
 from stickslip_mj.errors import UserError
 from stickslip_mj.maps.measure import Timing, measure
 from stickslip_mj.maps.stickslip_laws import DriveSetting, flyback_threshold
-from stickslip_mj.physics import reference as ref
 from stickslip_mj.physics.drive import Axis, AxisCommand, Drive, axis_weights
 from stickslip_mj.physics.params import get_preset
+from stickslip_mj.validation import reference as ref
 
 NOMINAL = get_preset("nominal")
 G = 9.81

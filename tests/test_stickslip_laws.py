@@ -20,9 +20,9 @@ from stickslip_mj.maps.stickslip_laws import (
     flyback_threshold,
     standstill_drift,
 )
-from stickslip_mj.physics import reference as ref
 from stickslip_mj.physics.drive import Axis, AxisCommand
 from stickslip_mj.physics.sim import run_open_loop
+from stickslip_mj.validation import reference as ref
 
 STEP_SPREAD = 0.064 + 0.021  # band spread of the step + numerical error, see module docstring
 

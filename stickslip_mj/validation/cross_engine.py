@@ -29,12 +29,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from stickslip_mj.maps.measure import Measured, Timing, averaging_window, steady_motion
-from stickslip_mj.physics import reference
 from stickslip_mj.physics.drive import Axis, AxisCommand
 from stickslip_mj.physics.model import BuiltModel
 from stickslip_mj.physics.params import Preset
 from stickslip_mj.physics.sim import run_open_loop
 from stickslip_mj.physics.trajectory import Trajectory
+from stickslip_mj.validation import reference
 from stickslip_mj.validation.contrast import MapContrast, map_contrast  # noqa: F401 (re-export)
 from stickslip_mj.validation.drake_model import DrakeRobot, foot_frames
 
