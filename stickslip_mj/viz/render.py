@@ -1,4 +1,4 @@
-"""EGL offscreen rendering of trajectories: framing, projection, frames, snapshot sheets.
+"""EGL offscreen rendering of trajectories: the renderer, frames, snapshot sheets.
 
 A run of one robot is one Trajectory; a run of several robots in one scene
 (stickslip_mj.closed_loop.team) is one Trajectory per robot, replayed together into the team's
@@ -16,23 +16,41 @@ import mujoco
 import numpy as np
 
 from stickslip_mj.errors import UserError
-from stickslip_mj.physics.model import CHANNELS, BuiltModel, build_model
+from stickslip_mj.physics.model import BuiltModel
 from stickslip_mj.physics.trajectory import Trajectory
-from stickslip_mj.physics.world_scene import build_team_model
 
-CAMERAS = ("top", "oblique")
+# The framing and the replay live in their own modules; their names are read from here too.
+from stickslip_mj.viz.framing import (  # noqa: F401 - re-exported
+    CAMERAS,
+    MIN_SPAN,
+    ROBOT_RADIUS,
+    CameraView,
+    Projection,
+    World,
+    as_list,
+    camera_projection,
+    frame_camera,
+    scale_bar_length,
+)
+from stickslip_mj.viz.replay import (  # noqa: F401 - re-exported
+    LED_SITES,
+    TEAM_KEYS,
+    check_team,
+    led_positions,
+    nearest_samples,
+    replay_model,
+    sample_qpos,
+    set_qpos,
+    set_state,
+)
+
 MAX_SIZE = 4096  # largest accepted image side, px (the offscreen buffer grows to fit up to this)
-MIN_SPAN = 0.04  # smallest field of view across the plate, m
-ROBOT_RADIUS = 0.015  # framing margin around the path when meta['world'] gives none, m
 EGL_HINT = ("install it (Debian/Ubuntu: apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri "
             "libopengl0) or run on a machine with a GPU driver that provides EGL")
-LED_SITES = tuple(f"led{i}" for i in range(4))
 TRAIL_RGBA = (0.05, 0.35, 1.0, 1.0)
 BAR_RGBA = (0.05, 0.05, 0.05, 1.0)
 OBSTACLE_RGBA = (0.55, 0.1, 0.6, 0.35)
 BOUNDARY_RGBA = (0.1, 0.1, 0.1, 1.0)
-_VIEW_DIRECTION = {"top": (90.0, -90.0), "oblique": (90.0, -36.87)}  # azimuth, elevation, deg
-_FOVY = 30.0  # vertical field of view of the framed camera, deg
 _MAX_TRAIL_SEGMENTS = 1500
 _RING_SEGMENTS = 160
 _GOAL_SEGMENTS = 48  # a goal ring's chords, and its cross's two strokes
@@ -40,319 +58,6 @@ _GOAL_SEGMENTS = 48  # a goal ring's chords, and its cross's two strokes
 
 class EGLUnavailableError(UserError):
     """No EGL library, or EGL cannot create an OpenGL context on this machine."""
-
-
-@dataclass(frozen=True)
-class World:
-    """Workspace and obstacles from ``meta['world']``, all discs on the plate.
-
-    Attributes:
-        workspace: (cx, cy, r) of the workspace boundary, m, or None.
-        obstacles: (k, 3) array of (cx, cy, r), m.
-        robot_radius: radius of the robot's disc, m.
-    """
-
-    workspace: tuple[float, float, float] | None
-    obstacles: np.ndarray
-    robot_radius: float
-
-    @staticmethod
-    def from_meta(meta: dict) -> World | None:
-        """Parse ``meta['world']``; None when absent.
-
-        Raises:
-            UserError: the entry is present but malformed.
-        """
-        w = meta.get("world")
-        if w is None:
-            return None
-        try:
-            ws = w.get("workspace")
-            workspace = None if ws is None else (*map(float, ws["center"]), float(ws["radius"]))
-            obs = np.array([[*map(float, o["center"]), float(o["radius"])]
-                            for o in w.get("obstacles", [])], float).reshape(-1, 3)
-            robot_radius = float(w.get("robot_radius", ROBOT_RADIUS))
-            vals = [*(workspace or ()), *obs.ravel(), robot_radius]
-            if (workspace is not None and len(workspace) != 3) or not np.all(np.isfinite(vals)):
-                raise ValueError
-        except (AttributeError, KeyError, TypeError, ValueError):
-            raise UserError("trajectory meta 'world' is malformed: expected {'workspace': "
-                            "{'center': [x, y], 'radius': r}, 'obstacles': [{'center': [x, y], "
-                            "'radius': r}, ...], 'robot_radius': r} in metres") from None
-        return World(workspace, obs, robot_radius)
-
-
-@dataclass(frozen=True)
-class CameraView:
-    """A free camera: looks at ``lookat`` from ``distance`` along azimuth/elevation.
-
-    Attributes:
-        lookat: point looked at, (3,), m.
-        distance: camera to lookat, m.
-        azimuth: deg, MuJoCo convention (90: camera on -y looking towards +y).
-        elevation: deg (-90: straight down).
-        fovy: vertical field of view, deg.
-    """
-
-    lookat: tuple[float, float, float]
-    distance: float
-    azimuth: float
-    elevation: float
-    fovy: float = _FOVY
-
-    def apply(self, cam: mujoco.MjvCamera) -> None:
-        """Write this view into an MjvCamera (free type)."""
-        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-        cam.lookat[:] = self.lookat
-        cam.distance = self.distance
-        cam.azimuth = self.azimuth
-        cam.elevation = self.elevation
-
-
-@dataclass(frozen=True)
-class Projection:
-    """Pinhole projection of the rendered image, pixel (0, 0) the centre of the top-left pixel.
-
-    Attributes:
-        pos: camera position, (3,), m.
-        right, up, forward: camera axes in the world, (3,) each.
-        near: near plane distance, m.
-        left_edge, right_edge, bottom, top: frustum edges on the near plane, m.
-        width, height: image size, px.
-    """
-
-    pos: np.ndarray
-    right: np.ndarray
-    up: np.ndarray
-    forward: np.ndarray
-    near: float
-    left_edge: float
-    right_edge: float
-    bottom: float
-    top: float
-    width: int
-    height: int
-
-    def project(self, points: np.ndarray) -> np.ndarray:
-        """World points (..., 3), m -> pixel coordinates (..., 2) as (column, row), px."""
-        d = np.asarray(points, float) - self.pos
-        z = d @ self.forward
-        xn = self.near * (d @ self.right) / z
-        yn = self.near * (d @ self.up) / z
-        col = (xn - self.left_edge) / (self.right_edge - self.left_edge) * self.width - 0.5
-        row = (self.top - yn) / (self.top - self.bottom) * self.height - 0.5
-        return np.stack([col, row], axis=-1)
-
-    def unproject_to_plane(self, pixels: np.ndarray, z: float = 0.0) -> np.ndarray:
-        """Pixel coordinates (..., 2) -> the world points (..., 3) on the plane at height z, m."""
-        px = np.asarray(pixels, float)
-        xn = self.left_edge + (px[..., 0] + 0.5) / self.width * (self.right_edge - self.left_edge)
-        yn = self.top - (px[..., 1] + 0.5) / self.height * (self.top - self.bottom)
-        ray = (self.near * self.forward + xn[..., None] * self.right + yn[..., None] * self.up)
-        s = (z - self.pos[2]) / ray[..., 2]
-        return self.pos + s[..., None] * ray
-
-    def metres_per_pixel(self, point: np.ndarray) -> float:
-        """Size of one pixel at a world point, m (along the image's horizontal)."""
-        depth = float((np.asarray(point, float) - self.pos) @ self.forward)
-        return depth * (self.right_edge - self.left_edge) / (self.near * self.width)
-
-
-def frame_camera(traj: Trajectory | Sequence[Trajectory], *, camera: str = "top",
-                 width: int = 640, height: int = 480, world: World | None = None,
-                 min_span: float = MIN_SPAN) -> CameraView:
-    """A view that fits the path, the robot around it and the world.
-
-    Args:
-        traj: the trajectory, or one per robot (every x-y path is fitted).
-        camera: "top" (straight down, image x = world x) or "oblique".
-        width: image width, px (for the aspect ratio).
-        height: image height, px.
-        world: workspace and obstacles to include, or None.
-        min_span: smallest field of view, m.
-
-    Returns:
-        The camera view.
-
-    Raises:
-        UserError: unknown camera.
-    """
-    if camera not in CAMERAS:
-        raise UserError(f"unknown camera {camera!r}; choose one of {', '.join(CAMERAS)}")
-    margin = world.robot_radius if world is not None else ROBOT_RADIUS
-    xy = np.concatenate([t.pose[:, :2] for t in _as_list(traj)])
-    lo = xy.min(axis=0) - margin
-    hi = xy.max(axis=0) + margin
-    if world is not None:
-        discs = list(world.obstacles) + ([world.workspace] if world.workspace else [])
-        for cx, cy, r in discs:
-            lo = np.minimum(lo, [cx - r, cy - r])
-            hi = np.maximum(hi, [cx + r, cy + r])
-    aspect = width / height
-    span = max(hi[1] - lo[1], (hi[0] - lo[0]) / aspect, min_span) * 1.08
-    azimuth, elevation = _VIEW_DIRECTION[camera]
-    distance = 0.5 * span / math.tan(math.radians(_FOVY) / 2)
-    centre = 0.5 * (lo + hi)
-    lookat_z = 0.0 if camera == "top" else 0.008
-    if camera == "oblique":
-        distance *= 1.1
-    return CameraView((float(centre[0]), float(centre[1]), lookat_z), float(distance), azimuth,
-                      elevation)
-
-
-def camera_projection(model: mujoco.MjModel, view: CameraView, *, width: int, height: int
-                      ) -> Projection:
-    """The projection MuJoCo renders ``view`` with, at ``width`` x ``height`` px (no GL needed).
-
-    Uses the mono camera (the average of the scene's two eye cameras) and widens the frustum to
-    the image's aspect ratio as mjr_render does.
-    """
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
-    scn = mujoco.MjvScene(model, maxgeom=model.ngeom + 10)
-    cam = mujoco.MjvCamera()
-    view.apply(cam)
-    saved = model.vis.global_.fovy
-    model.vis.global_.fovy = view.fovy
-    try:
-        mujoco.mjv_updateScene(model, data, mujoco.MjvOption(), None, cam,
-                               mujoco.mjtCatBit.mjCAT_ALL, scn)
-    finally:
-        model.vis.global_.fovy = saved
-    gl = mujoco.mjv_averageCamera(scn.camera[0], scn.camera[1])
-    forward = np.array(gl.forward, float)
-    up = np.array(gl.up, float)
-    half = 0.5 * width / height * (gl.frustum_top - gl.frustum_bottom)
-    if gl.frustum_width > 0:
-        half = gl.frustum_width
-    return Projection(pos=np.array(gl.pos, float), right=np.cross(forward, up), up=up,
-                      forward=forward, near=float(gl.frustum_near),
-                      left_edge=float(gl.frustum_center - half),
-                      right_edge=float(gl.frustum_center + half), bottom=float(gl.frustum_bottom),
-                      top=float(gl.frustum_top), width=int(width), height=int(height))
-
-
-def _as_list(traj: Trajectory | Sequence[Trajectory]) -> list[Trajectory]:
-    return [traj] if isinstance(traj, Trajectory) else list(traj)
-
-
-# What every robot's file of one team run shares (closed_loop.team writes them): the run's
-# identity, its law, scenario, clock and kind.
-TEAM_KEYS = ("run", "controller", "scenario", "kind", "timestep", "record_every",
-             "control_period")
-
-
-def check_team(trajs: Sequence[Trajectory]) -> None:
-    """Refuse trajectories that are not the robots of one team run, in order.
-
-    Raises:
-        UserError: a robot index (``meta['robot']``, ``meta['robots']``) out of place (one
-            robot's file of a team given alone), sample times that differ, or files of another
-            run (``TEAM_KEYS`` that differ).
-    """
-    n = len(trajs)
-    for k, tr in enumerate(trajs):
-        if tr.meta.get("robots") is not None and n == 1:
-            raise UserError(f"the trajectory is robot {tr.meta.get('robot')!r} of a run of "
-                            f"{tr.meta['robots']} robots; give every robot's file of that run, "
-                            f"in robot order")
-        if n == 1:
-            return
-        if tr.meta.get("robot") != k or tr.meta.get("robots") != n:
-            raise UserError(f"trajectory {k + 1} of {n} is not robot {k} of a run of {n} robots "
-                            f"(its meta says robot {tr.meta.get('robot')!r} of "
-                            f"{tr.meta.get('robots')!r}); give every robot's file of one run, "
-                            f"in robot order")
-        if len(tr.t) != len(trajs[0].t) or not np.array_equal(tr.t, trajs[0].t):
-            raise UserError(f"trajectory {k + 1} of {n} has other sample times than the first; "
-                            f"give the files of one run")
-        for key in TEAM_KEYS:
-            mine, first = tr.meta.get(key), trajs[0].meta.get(key)
-            if mine != first:
-                raise UserError(f"trajectory {k + 1} of {n} is from another run than the first "
-                                f"(its meta {key} is {str(mine)[:40]!r}, the first's "
-                                f"{str(first)[:40]!r}); give the files of one run")
-
-
-def replay_model(traj: Trajectory | Sequence[Trajectory]) -> tuple[BuiltModel, bool]:
-    """Rebuild the model named by ``meta['preset']`` (the team's scene for several robots).
-
-    Returns:
-        The model and whether every ``meta['model_hash']`` matches the current model files.
-
-    Raises:
-        UserError: no preset in a meta, an unknown preset, or trajectories that are not one
-            team run (:func:`check_team`).
-    """
-    trajs = _as_list(traj)
-    presets = [t.meta.get("preset") for t in trajs]
-    if not all(isinstance(p, str) for p in presets):
-        raise UserError("trajectory meta has no 'preset'; cannot rebuild the model to replay into")
-    check_team(trajs)
-    if len(trajs) == 1:
-        built = build_model(presets[0])
-    else:
-        built = build_team_model(presets, None)
-    return built, all(t.meta.get("model_hash") == built.model_hash for t in trajs)
-
-
-def sample_qpos(built: BuiltModel, traj: Trajectory | Sequence[Trajectory], index: int
-                ) -> np.ndarray:
-    """The qpos (nq,) of sample ``index`` of ``traj`` (one trajectory per robot of ``built``).
-
-    Each platform's free joint from its pose, height and quaternion, its legs from its
-    deflections; any other coordinate at the model's ``qpos0``.
-    """
-    q = built.model.qpos0.copy()
-    for k, tr in enumerate(_as_list(traj)):
-        adr = built.address(k)
-        q[adr.root:adr.root + 3] = (*tr.pose[index, :2], tr.height[index])
-        q[adr.root + 3:adr.root + 7] = tr.quat[index]
-        q[adr.legs] = tr.leg_deflection[index, :len(CHANNELS)]
-    return q
-
-
-def set_qpos(built: BuiltModel, data: mujoco.MjData, qpos: np.ndarray) -> None:
-    """Put a state ``qpos`` (nq,) into ``data`` and compute the kinematics (what is drawn).
-
-    Raises:
-        UserError: qpos is not the model's (nq,) vector.
-    """
-    q = np.asarray(qpos, float)
-    if q.shape != (built.model.nq,):
-        raise UserError(f"qpos must have the model's {built.model.nq} coordinates, got shape "
-                        f"{q.shape}")
-    data.qpos[:] = q
-    mujoco.mj_kinematics(built.model, data)
-    mujoco.mj_camlight(built.model, data)
-
-
-def set_state(built: BuiltModel, data: mujoco.MjData, traj: Trajectory, index: int) -> None:
-    """Put sample ``index`` of ``traj`` into ``data`` and compute the kinematics."""
-    set_qpos(built, data, sample_qpos(built, traj, index))
-
-
-def led_positions(built: BuiltModel, traj: Trajectory, index: int) -> np.ndarray:
-    """World positions of the four LED sites at sample ``index``, (4, 3), m."""
-    data = mujoco.MjData(built.model)
-    set_state(built, data, traj, index)
-    return np.array([data.site(n).xpos for n in LED_SITES])
-
-
-def nearest_samples(traj: Trajectory, times: np.ndarray) -> np.ndarray:
-    """Index of the recorded sample at or before each time (clipped to the record), (n,)."""
-    idx = np.searchsorted(traj.t, np.asarray(times, float) + 1e-12, side="right") - 1
-    return np.clip(idx, 0, len(traj) - 1)
-
-
-def scale_bar_length(span_m: float) -> float:
-    """A 1-2-5 length near a fifth of ``span_m``, m."""
-    target = 0.2 * span_m
-    exp = math.floor(math.log10(target))
-    for mant in (5, 2, 1):
-        if mant * 10**exp <= target:
-            return mant * 10.0**exp
-    return 10.0**exp
 
 
 def _egl_context(width: int, height: int):
@@ -396,7 +101,7 @@ class Renderer:
         check_size(width, height)
         if traj is None and (view is None or built is None):
             raise UserError("a Renderer without a trajectory needs an explicit view and model")
-        self.trajs = [] if traj is None else _as_list(traj)
+        self.trajs = [] if traj is None else as_list(traj)
         self.traj = self.trajs[0] if self.trajs else None
         self.built, self.hash_matches = ((built, True) if built is not None
                                          else replay_model(self.trajs))
@@ -624,7 +329,7 @@ def render_frames(traj: Trajectory | Sequence[Trajectory], *, camera: str = "top
     Raises:
         UserError: bad camera or size; EGLUnavailableError when EGL cannot render.
     """
-    times = _as_list(traj)[0].t if times is None else np.asarray(times, float)
+    times = as_list(traj)[0].t if times is None else np.asarray(times, float)
     frames = list(iter_frames(traj, times, camera=camera, width=width, height=height, view=view,
                               trail=trail, built=built))
     return np.stack(frames) if frames else np.zeros((0, height, width, 3), np.uint8)
@@ -654,7 +359,7 @@ def snapshots(traj: Trajectory | Sequence[Trajectory], *, panels: int = 4, camer
     """Render ``panels`` instants evenly spread from the first to the last sample."""
     if panels < 1:
         raise UserError(f"panels must be >= 1, got {panels}")
-    first = _as_list(traj)[0]
+    first = as_list(traj)[0]
     idx = np.unique(np.round(np.linspace(0, len(first) - 1, panels)).astype(int))
     with Renderer(traj, camera=camera, width=width, height=height, built=built) as r:
         images = np.stack([r.render(int(i)) for i in idx])
