@@ -4,13 +4,25 @@
 two controllers on the paper's kinematic model and on the physics, and writes the figures
 (Figs. 5-7 for both models), a snapshot sheet and a video of the physics run of the favoured
 law, and ``summary.json``. ``stickslip demo`` parses its arguments, checks them and calls it.
+
+The parts that do not need each other run side by side (``workers=2``): a worker process runs
+the open-loop axes and the kinematic model (and draws their figures) while this process runs
+the physics of both laws (one thread each); then two worker processes render the two halves of
+the video, each into its own GL context and H.264 segment, while this process saves the runs
+and draws the physics figures and the snapshot sheet; the segments are joined without
+re-encoding. Every number and every saved run is the same bits as with ``workers=1`` (all in
+this process, one part after another): no part reads another's result but the video's, which
+reads the saved run. ``summary.json`` records each part's wall and CPU time.
 """
 
 from __future__ import annotations
 
+import contextlib
+import multiprocessing
 import pathlib
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ProcessPoolExecutor
 
 from stickslip_mj import engine
 from stickslip_mj.closed_loop.loop import LoopResult
@@ -21,12 +33,29 @@ from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.sim import run_open_loop
 from stickslip_mj.progress import Progress
 from stickslip_mj.viz.plots import axes_figure, save_figure
+from stickslip_mj.viz.render import Look
+
+DEMO_LOOK = Look(reflection=False, tolerance=0.25, detail=(12, 4))
+"""The demo video's look: lighter than ``stickslip render``'s at about the same picture
+(benchmarks/demo_video.py measures both: docs/cost.md)."""
+DEMO_FPS = 20.0  # frames per video second: the robot moves at most 2.6 px a frame at 10 mm/s
 
 AXES_DRIVES = {
     "+x": (Axis.X, 1), "-x": (Axis.X, -1), "+y": (Axis.Y, 1), "-y": (Axis.Y, -1),
     "+theta": (Axis.THETA, 1), "-theta": (Axis.THETA, -1),
 }
 """The open-loop drives of :func:`axes_demo`: half-axis label -> (axis, sign)."""
+
+
+@contextlib.contextmanager
+def timed(timings: dict, name: str) -> Iterator[None]:
+    """Record the block's wall and CPU time (this process's, all its threads) under ``name``."""
+    c0, w0 = time.process_time(), time.perf_counter()
+    try:
+        yield
+    finally:
+        timings[name] = {"wall_s": round(time.perf_counter() - w0, 2),
+                         "cpu_s": round(time.process_time() - c0, 2)}
 
 
 def axes_demo(folder: pathlib.Path, preset: str, *, report: pathlib.Path | None = None,
@@ -53,24 +82,15 @@ def axes_demo(folder: pathlib.Path, preset: str, *, report: pathlib.Path | None 
             "final_pose": {k: [float(v) for v in tr.pose[-1]] for k, tr in named.items()}}
 
 
-def navigation_demo(folder: pathlib.Path, scenario: PhysicsScenario, preset: str,
-                    t_end: float | None, *, report: pathlib.Path | None = None,
-                    quiet: bool = False) -> tuple[dict, list[LoopResult]]:
-    """Section IV: both controllers on the kinematic model and on the physics; Figs. 5-7.
-
-    Args:
-        folder: Where to write the figures and the trajectories.
-        scenario: The scenario.
-        preset: Robot preset of the physics runs.
-        t_end: Simulated time of the physics runs, s (default the scenario's).
-        report: The folder to name in the summary (default ``folder``).
-        quiet: No progress bar.
+def kinematic_demo(folder: pathlib.Path, scenario: PhysicsScenario, *,
+                   report: pathlib.Path | None = None) -> dict:
+    """Section IV on the paper's kinematic model, both controllers; Figs. 5-7 (kinematic).
 
     Returns:
-        The summary (runs, figures) and the physics results.
+        ``{"kinematic": {law: summary}, "figures": {name: path}}``.
     """
     from controllers import simulate
-    from stickslip_mj.closed_loop.episodes import CONTROLLERS, run_physics, save_result
+    from stickslip_mj.closed_loop.episodes import CONTROLLERS
     from stickslip_mj.viz.plots_navigation import navigation_figures
 
     report = folder if report is None else report
@@ -81,68 +101,110 @@ def navigation_demo(folder: pathlib.Path, scenario: PhysicsScenario, preset: str
                              scenario.error_model(), q0=scenario.start,
                              dt=scenario.controller.dt, t_end=scenario.simulation.t_end,
                              seed=scenario.simulation.seed)
-    with Progress("physics, both controllers", enabled=not quiet) as progress:
-        phys = run_physics(scenario, CONTROLLERS, preset=preset, t_end=t_end,
-                           progress=progress)
     files = {}
     for name, fig in navigation_figures(scenario.world, {f"kinematic {k}": v
                                                           for k, v in kin.items()}).items():
         files[f"{name}_kinematic"] = str(report / save_figure(
             fig, folder / f"{name}_kinematic.png").name)
-    for name, fig in navigation_figures(scenario.world, {f"physics {r.label}": r
-                                                          for r in phys}).items():
-        files[f"{name}_physics"] = str(report / save_figure(
-            fig, folder / f"{name}_physics.png").name)
+    return {"kinematic": {k: v.summary() for k, v in kin.items()}, "figures": files}
+
+
+def physics_demo(scenario: PhysicsScenario, preset: str, t_end: float | None, *,
+                 quiet: bool = False) -> list[LoopResult]:
+    """Section IV on the physics, both controllers in one batch (a thread each)."""
+    from stickslip_mj.closed_loop.episodes import CONTROLLERS, run_physics
+
+    with Progress("physics, both controllers", enabled=not quiet) as progress:
+        return run_physics(scenario, CONTROLLERS, preset=preset, t_end=t_end,
+                           progress=progress)
+
+
+def save_physics(folder: pathlib.Path, scenario: PhysicsScenario, phys: list[LoopResult], *,
+                 report: pathlib.Path | None = None) -> dict:
+    """Write the physics runs (trajectory and control log) and Figs. 5-7 (physics).
+
+    Returns:
+        ``{"physics": {law: summary and files}, "figures": {name: path}}``.
+    """
+    from stickslip_mj.closed_loop.episodes import save_result
+    from stickslip_mj.viz.plots_navigation import navigation_figures
+
+    report = folder if report is None else report
     runs = {}
     for r in phys:
         traj, log = save_result(r, folder, f"physics_{r.label}")
         runs[r.label] = dict(r.summary(), trajectory=str(report / traj.name),
                              control_log=str(report / log.name))
-    kinematic = {k: v.summary() for k, v in kin.items()}
-    return {"scenario": scenario.name, "physics": runs, "kinematic": kinematic,
-            "figures": files}, phys
+    files = {}
+    for name, fig in navigation_figures(scenario.world, {f"physics {r.label}": r
+                                                          for r in phys}).items():
+        files[f"{name}_physics"] = str(report / save_figure(
+            fig, folder / f"{name}_physics.png").name)
+    return {"physics": runs, "figures": files}
 
 
-def render_demo(folder: pathlib.Path, result: LoopResult, *, report: pathlib.Path | None = None,
-                quiet: bool = False) -> dict:
-    """Snapshot sheet (like the paper's Fig. 10) and video of one physics run.
-
-    Args:
-        folder: Where to write them.
-        result: The physics run.
-        report: The folder to name in the summary (default ``folder``).
-        quiet: No progress bar.
-
-    Returns:
-        Paths of the sheet and the video, the number of frames and the playback speed.
-    """
-    from stickslip_mj.viz.render import (
-        Renderer,
-        nearest_samples,
-        replay_model,
-        snapshot_sheet,
-        snapshots,
-    )
-    from stickslip_mj.viz.video import video_times, write_video
+def sheet_demo(folder: pathlib.Path, result: LoopResult, *,
+               report: pathlib.Path | None = None) -> str:
+    """The snapshot sheet (like the paper's Fig. 10) of one physics run; returns its path."""
+    from stickslip_mj.viz.render import replay_model, snapshot_sheet, snapshots
 
     report = folder if report is None else report
-    traj = result.trajectory
-    built, _ = replay_model(traj)
-    snaps = snapshots(traj, panels=4, camera="top", width=640, height=480, built=built)
+    built, _ = replay_model(result.trajectory)
+    snaps = snapshots(result.trajectory, panels=4, camera="top", width=640, height=480,
+                      built=built)
     fig = snapshot_sheet(snaps, title=f"physics, {result.label} controller (top camera)")
-    sheet = save_figure(fig, folder / f"snapshots_{result.label}.png", dpi=150)
-    times, speed = video_times(traj, 30.0, None)
-    with Renderer(traj, camera="top", width=640, height=480, built=built) as r:
-        frames = (r.render(int(i), overlay=True) for i in nearest_samples(traj, times))
-        video = write_video(frames, folder / f"physics_{result.label}.mp4", fps=30.0,
-                            total=len(times), progress=None if not quiet else False)
-    return {"snapshot_sheet": str(report / sheet.name), "video": str(report / video.name),
-            "video_frames": len(times), "playback_speed": speed}
+    return str(report / save_figure(fig, folder / f"snapshots_{result.label}.png",
+                                    dpi=150).name)
+
+
+def video_part(run: pathlib.Path, path: pathlib.Path, part: int, parts: int) -> dict:
+    """Render part ``part`` of ``parts`` of the demo's video of a saved run into ``path``.
+
+    The frames are the demo's (:data:`DEMO_FPS`, :data:`DEMO_LOOK`, top camera, 640 x 480);
+    part k holds frames [k n / parts, (k + 1) n / parts). Runs in a worker process.
+
+    Returns:
+        The file written, its frames, the playback speed and the part's wall and CPU time.
+    """
+    from stickslip_mj.physics.trajectory import Trajectory
+    from stickslip_mj.viz.render import Renderer, nearest_samples
+    from stickslip_mj.viz.video import video_times, write_video
+
+    timings: dict = {}
+    with timed(timings, "part"):
+        traj = Trajectory.load(run)
+        times, speed = video_times(traj, DEMO_FPS, None)
+        lo, hi = part * len(times) // parts, (part + 1) * len(times) // parts
+        with Renderer(traj, camera="top", width=640, height=480, look=DEMO_LOOK) as r:
+            frames = (r.render(int(i), overlay=True)
+                      for i in nearest_samples(traj, times[lo:hi]))
+            out = write_video(frames, path, fps=DEMO_FPS, total=hi - lo, progress=False)
+    return {"path": str(out), "frames": hi - lo, "playback_speed": speed, **timings["part"]}
+
+
+def _side(folder: pathlib.Path, scenario: PhysicsScenario, preset: str,
+          report: pathlib.Path) -> tuple[dict, dict, dict]:
+    """The open-loop axes and the kinematic model, with their figures (a worker's share)."""
+    timings: dict = {}
+    with timed(timings, "open-loop axes"):
+        axes = axes_demo(folder, preset, report=report)
+    with timed(timings, "kinematic model, figures"):
+        kin = kinematic_demo(folder, scenario, report=report)
+    return axes, kin, timings
+
+
+def _call(pool: ProcessPoolExecutor | None, fn, *args) -> Future:
+    """``fn(*args)`` in the pool, or here and now (a finished future) without one."""
+    if pool is not None:
+        return pool.submit(fn, *args)
+    done: Future = Future()
+    done.set_result(fn(*args))
+    return done
 
 
 def run_demo(folder: pathlib.Path, scenario: PhysicsScenario, *, preset: str,
              t_end: float | None = None, video: bool = True,
-             report: pathlib.Path | None = None, quiet: bool = False) -> dict:
+             report: pathlib.Path | None = None, quiet: bool = False, workers: int = 2) -> dict:
     """The whole demo: the open-loop axes, Section IV on both models, the video; summary.json.
 
     Args:
@@ -154,6 +216,8 @@ def run_demo(folder: pathlib.Path, scenario: PhysicsScenario, *, preset: str,
         report: The folder to name in the summary (default ``folder``): the command writes into
             a staging folder and reports the final one (stickslip_mj.outputs.output_set).
         quiet: No progress bars.
+        workers: 2: the independent parts side by side in worker processes (see the module's
+            docstring); 1: every part here, one after another. The results are the same bits.
 
     Returns:
         The summary, as also written to ``summary.json``.
@@ -161,16 +225,55 @@ def run_demo(folder: pathlib.Path, scenario: PhysicsScenario, *, preset: str,
     Raises:
         SimulationError: A run failed, or a result is not finite.
     """
+    from stickslip_mj.viz.video import ffmpeg_available, join_videos
+
     report = folder if report is None else report
     t0 = time.perf_counter()
-    with Progress("open-loop axes", enabled=not quiet) as progress:
-        summary: dict = {"axes": axes_demo(folder, preset, report=report, progress=progress)}
-    nav, phys = navigation_demo(folder, scenario, preset, t_end, report=report, quiet=quiet)
-    summary["navigation"] = nav
-    if video:
-        favoured = next(r for r in phys if r.label == "favoured")
-        summary["render"] = render_demo(folder, favoured, report=report, quiet=quiet)
+    timings: dict = {}
+    parts = 2 if workers > 1 and video and ffmpeg_available() else 1
+    with contextlib.ExitStack() as stack:
+        pool = None
+        if workers > 1:
+            pool = stack.enter_context(ProcessPoolExecutor(
+                max_workers=2, mp_context=multiprocessing.get_context("spawn")))
+            stack.callback(pool.shutdown, cancel_futures=True)
+        side = _call(pool, _side, folder, scenario, preset, report)
+        with timed(timings, "physics, both laws"):
+            phys = physics_demo(scenario, preset, t_end, quiet=quiet)
+        with timed(timings, "save runs, physics figures"):
+            saved = save_physics(folder, scenario, phys, report=report)
+        summary: dict = {}
+        if video:
+            favoured = next(r for r in phys if r.label == "favoured")
+            run = folder / f"physics_{favoured.label}.npz"
+            name = f"physics_{favoured.label}.mp4"
+            segs = [_call(pool, video_part, run, folder / (f".part{k}_{name}" if parts > 1
+                                                           else name), k, parts)
+                    for k in range(parts)]
+            with timed(timings, "snapshot sheet"):
+                sheet = sheet_demo(folder, favoured, report=report)
+            with Progress("video", enabled=not quiet) as progress:
+                done = []
+                for k, seg in enumerate(segs):
+                    done.append(seg.result())
+                    progress((k + 1) / len(segs))
+            for k, d in enumerate(done):
+                timings[f"video part {k + 1} of {len(done)}"] = {
+                    "wall_s": d["wall_s"], "cpu_s": d["cpu_s"]}
+            path = pathlib.Path(done[0]["path"])
+            if parts > 1:
+                path = join_videos([pathlib.Path(d["path"]) for d in done], folder / name)
+            summary["render"] = {"snapshot_sheet": sheet, "video": str(report / path.name),
+                                 "video_frames": sum(d["frames"] for d in done),
+                                 "fps": DEMO_FPS, "playback_speed": done[0]["playback_speed"]}
+        axes, kin, side_timings = side.result()
+        timings.update(side_timings)
+    summary = {"axes": axes, "navigation": {
+        "scenario": scenario.name, "physics": saved["physics"], "kinematic": kin["kinematic"],
+        "figures": {**kin["figures"], **saved["figures"]}}, **summary}
     summary["wall_s"] = round(time.perf_counter() - t0, 1)
+    summary["workers"] = workers
+    summary["timings"] = timings
     summary["engine"] = engine.versions()
     summary["summary"] = str(report / "summary.json")
     text = json_text(summary, indent=2)

@@ -32,6 +32,7 @@ from stickslip_mj.viz.framing import (  # noqa: F401 - re-exported
     frame_camera,
     scale_bar_length,
 )
+from stickslip_mj.viz.polyline import MAX_SEGMENTS, arc_indices, chord_indices, ring_chords
 from stickslip_mj.viz.replay import (  # noqa: F401 - re-exported
     LED_SITES,
     TEAM_KEYS,
@@ -51,13 +52,44 @@ TRAIL_RGBA = (0.05, 0.35, 1.0, 1.0)
 BAR_RGBA = (0.05, 0.05, 0.05, 1.0)
 OBSTACLE_RGBA = (0.55, 0.1, 0.6, 0.35)
 BOUNDARY_RGBA = (0.1, 0.1, 0.1, 1.0)
-_MAX_TRAIL_SEGMENTS = 1500
 _RING_SEGMENTS = 160
 _GOAL_SEGMENTS = 48  # a goal ring's chords, and its cross's two strokes
 
 
 class EGLUnavailableError(UserError):
     """No EGL library, or EGL cannot create an OpenGL context on this machine."""
+
+
+@dataclass(frozen=True)
+class Look:
+    """How much a frame draws beyond the scene: the defaults are ``stickslip render``'s.
+
+    A lighter look costs less on a software rasteriser (Mesa llvmpipe), where a frame's time
+    goes into the triangles of the trail's and the rings' capsules, drawn three times (the
+    shadow map, the plate's reflection, the image). ``benchmarks/demo_video.py`` measures what
+    each field saves and how far the image moves.
+
+    Attributes:
+        reflection: draw the plate's mirror image (reflectance 0.05: a faint ghost of the robot
+            beside it, seen from the top).
+        tolerance: 0: the trail keeps a sample every 0.9 px of arc (at most 1500 capsules), the
+            workspace ring 160 chords, a goal ring 47; > 0: the fewest capsules whose chords
+            stay within this many pixels of the path and of the circles (viz.polyline).
+        detail: (slices, stacks) of the capsules' and spheres' meshes, or None for the model's
+            (MuJoCo's default 28 x 16); the robot's meshes are not affected.
+    """
+
+    reflection: bool = True
+    tolerance: float = 0.0
+    detail: tuple[int, int] | None = None
+
+    def __post_init__(self):
+        if not (math.isfinite(self.tolerance) and 0.0 <= self.tolerance <= 10.0):
+            raise UserError(f"look tolerance must be from 0 to 10 px, got {self.tolerance!r}")
+        if self.detail is not None and not (len(self.detail) == 2 and 3 <= self.detail[0] <= 100
+                                            and 2 <= self.detail[1] <= 100):
+            raise UserError(f"look detail must be (slices 3..100, stacks 2..100), got "
+                            f"{self.detail!r}")
 
 
 def _egl_context(width: int, height: int):
@@ -97,8 +129,9 @@ class Renderer:
 
     def __init__(self, traj: Trajectory | Sequence[Trajectory] | None, *, camera: str = "top",
                  width: int = 640, height: int = 480, view: CameraView | None = None,
-                 built: BuiltModel | None = None):
+                 built: BuiltModel | None = None, look: Look = Look()):
         check_size(width, height)
+        self.look = look
         if traj is None and (view is None or built is None):
             raise UserError("a Renderer without a trajectory needs an explicit view and model")
         self.trajs = [] if traj is None else as_list(traj)
@@ -129,9 +162,16 @@ class Renderer:
         self.view.apply(self.camera)
         robots = max(1, len(self.trajs))
         self.scene = mujoco.MjvScene(m, maxgeom=m.ngeom + 400 + robots * (
-            _MAX_TRAIL_SEGMENTS + _GOAL_SEGMENTS + 2))
+            MAX_SEGMENTS + _GOAL_SEGMENTS + 2))
+        self.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = look.reflection
         self._gl = _egl_context(self.width, self.height)
-        self._ctx = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_150)
+        quality = (m.vis.quality.numslices, m.vis.quality.numstacks)
+        if look.detail is not None:  # read when the context is made: the model stays as it was
+            m.vis.quality.numslices, m.vis.quality.numstacks = look.detail
+        try:
+            self._ctx = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_150)
+        finally:
+            m.vis.quality.numslices, m.vis.quality.numstacks = quality
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx)
         self._rect = mujoco.MjrRect(0, 0, self.width, self.height)
         self._buf = np.empty((self.height, self.width, 3), np.uint8)
@@ -142,11 +182,26 @@ class Renderer:
         start = self.projection.unproject_to_plane(
             np.array([0.05 * self.width, 0.86 * self.height]), z=self.line_width)
         self.bar = np.array([start, start + [self.bar_length, 0.0, 0.0]])
-        self._trail_idx = [_trail_indices(t.pose[:, :2], step=0.6 * self.line_width)
-                           for t in self.trajs]
+        self._trail_idx = [self._trail_samples(t) for t in self.trajs]
         self._colours = ([TRAIL_RGBA] if len(self.trajs) == 1 else
                          [_robot_rgba(k) for k in range(len(self.trajs))])
         self._goals = [_goal_of(t) for t in self.trajs]
+
+    def _trail_samples(self, traj: Trajectory) -> np.ndarray:
+        """The samples of ``traj`` its trail joins (viz.polyline)."""
+        if self.look.tolerance == 0.0:
+            return arc_indices(traj.pose[:, :2], step=0.6 * self.line_width)
+        xyz = np.column_stack([traj.pose[:, :2], np.full(len(traj), self.line_width)])
+        return chord_indices(self.projection.project(xyz), tolerance=self.look.tolerance)
+
+    def _ring(self, cx: float, cy: float, r: float, chords: int) -> np.ndarray:
+        """The chords' end points of a circle on the plate, (n + 1, 3), m (the look's count)."""
+        if self.look.tolerance > 0.0:
+            r_px = r / self.projection.metres_per_pixel(np.array([cx, cy, 0.0]))
+            chords = ring_chords(r_px, tolerance=self.look.tolerance, most=chords)
+        ang = np.linspace(0, 2 * np.pi, chords + 1)
+        return np.column_stack([cx + r * np.cos(ang), cy + r * np.sin(ang),
+                                np.full(len(ang), self.line_width)])
 
     def set_state(self, qpos: np.ndarray) -> None:
         """Put the state ``qpos`` (the model's (nq,) vector) into the renderer's data."""
@@ -204,9 +259,7 @@ class Renderer:
                         self._capsule(a, b, w, colour)
             if self._goals[k] is not None:
                 (gx, gy), r = self._goals[k]
-                ang = np.linspace(0, 2 * np.pi, _GOAL_SEGMENTS - 1)
-                ring = np.column_stack([gx + r * np.cos(ang), gy + r * np.sin(ang),
-                                        np.full(len(ang), z)])
+                ring = self._ring(gx, gy, r, _GOAL_SEGMENTS - 2)
                 for a, b in zip(ring[:-1], ring[1:], strict=True):
                     self._capsule(a, b, 0.6 * w, colour)
                 c = 0.35 * r
@@ -215,9 +268,7 @@ class Renderer:
         if self.world is not None:
             if self.world.workspace is not None:
                 cx, cy, r = self.world.workspace
-                ang = np.linspace(0, 2 * np.pi, _RING_SEGMENTS + 1)
-                ring = np.column_stack([cx + r * np.cos(ang), cy + r * np.sin(ang),
-                                        np.full(len(ang), z)])
+                ring = self._ring(cx, cy, r, _RING_SEGMENTS)
                 for a, b in zip(ring[:-1], ring[1:], strict=True):
                     self._capsule(a, b, 0.7 * w, BOUNDARY_RGBA)
             for cx, cy, r in self.world.obstacles:
@@ -291,14 +342,6 @@ def _goal_of(traj: Trajectory) -> tuple[tuple[float, float], float] | None:
     world = World.from_meta(traj.meta)
     radius = world.robot_radius if world is not None else ROBOT_RADIUS
     return (float(g[0]), float(g[1])), radius
-
-
-def _trail_indices(xy: np.ndarray, *, step: float) -> np.ndarray:
-    """Sample indices about ``step`` apart along the path (at most _MAX_TRAIL_SEGMENTS)."""
-    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
-    step = max(step, arc[-1] / _MAX_TRAIL_SEGMENTS, 1e-12)
-    _, first = np.unique(np.floor(arc / step), return_index=True)
-    return np.asarray(first, int)
 
 
 def check_size(width, height) -> None:

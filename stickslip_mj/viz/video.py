@@ -118,3 +118,36 @@ def _even(frame: np.ndarray) -> np.ndarray:
     if h % 2 or w % 2:
         frame = np.pad(frame, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
     return frame
+
+
+def join_videos(parts: list[pathlib.Path], path: str | os.PathLike) -> pathlib.Path:
+    """Join MP4 segments of one encoding (:func:`write_video`'s) into ``path`` without re-encoding.
+
+    ffmpeg's concat demuxer copies the H.264 streams one after another; the segments are removed
+    once the joined file is in place (written under a temporary name, then renamed).
+
+    Raises:
+        SimulationError: ffmpeg failed (its last line of output).
+    """
+    import subprocess
+
+    import imageio_ffmpeg
+
+    from stickslip_mj.errors import SimulationError
+
+    path = pathlib.Path(path)
+    listing = path.with_name(f".{path.stem}_parts.txt")
+    listing.write_text("".join(f"file '{p.resolve()}'\n" for p in parts))
+    try:
+        with atomic_path(path) as tmp:
+            done = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-y", "-f",
+                                   "concat", "-safe", "0", "-i", str(listing), "-c", "copy",
+                                   "-f", "mp4", str(tmp)], capture_output=True, text=True)
+            if done.returncode != 0:
+                last = (done.stderr.strip().splitlines() or ["no output"])[-1]
+                raise SimulationError(f"joining the video's parts failed: {last[:200]}")
+    finally:
+        listing.unlink(missing_ok=True)
+    for p in parts:
+        p.unlink(missing_ok=True)
+    return path
