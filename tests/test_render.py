@@ -9,10 +9,13 @@ import pytest
 from scipy import ndimage
 
 from stickslip_mj.cli import main
+from stickslip_mj.closed_loop.demo import DEMO_LOOK
+from stickslip_mj.errors import UserError
 from stickslip_mj.physics.drive import Axis, AxisCommand
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.sim import run_open_loop
 from stickslip_mj.physics.trajectory import Trajectory, quat_from_yaw
+from stickslip_mj.viz import polyline as PL
 from stickslip_mj.viz import render as R
 from stickslip_mj.viz import video as V
 
@@ -81,10 +84,13 @@ def test_leds_where_projection_says(egl, built, sim_traj, arc_traj, which):
             assert d.min(axis=1).max() < 1.5, d.min(axis=1)
 
 
-def test_trail_follows_path(egl, built, arc_traj):
+@pytest.mark.parametrize("look", [R.Look(), DEMO_LOOK], ids=["render", "demo"])
+def test_trail_follows_path(egl, built, arc_traj, look):
+    # The demo's chords lie within 0.25 px of the path, its capsules are coarser (12 x 4): the
+    # same bounds hold, whose margins are a pixel or more.
     traj = dataclasses.replace(arc_traj, meta={k: v for k, v in arc_traj.meta.items()
                                                if k != "world"})
-    with R.Renderer(traj, width=W, height=H, built=built) as r:
+    with R.Renderer(traj, width=W, height=H, built=built, look=look) as r:
         img = r.render(len(traj) - 1).astype(int)
         bare = r.render(len(traj) - 1, trail=False).astype(int)
         proj = r.projection
@@ -120,12 +126,15 @@ def test_scale_bar_length_in_pixels(egl, built, sim_traj):
     assert abs((cols.max() - cols.min() + 1) - expected) < 2.0
 
 
-def test_world_is_drawn(egl, built, arc_traj):
+@pytest.mark.parametrize("look", [R.Look(), DEMO_LOOK], ids=["render", "demo"])
+def test_world_is_drawn(egl, built, arc_traj, look):
     bare = dataclasses.replace(arc_traj, meta={k: v for k, v in arc_traj.meta.items()
                                                if k != "world"})
     view = R.frame_camera(arc_traj, world=R.World.from_meta(arc_traj.meta), width=W, height=H)
-    with_world = R.render_frames(arc_traj, times=[0.0], view=view, built=built, trail=False)[0]
-    without = R.render_frames(bare, times=[0.0], view=view, built=built, trail=False)[0]
+    with_world = R.render_frames(arc_traj, times=[0.0], view=view, built=built, trail=False,
+                                 look=look)[0]
+    without = R.render_frames(bare, times=[0.0], view=view, built=built, trail=False,
+                              look=look)[0]
     proj = R.camera_projection(built.model, view, width=W, height=H)
     c, rr = np.round(proj.project([-0.02, -0.02, 0.001])).astype(int)
     assert np.abs(with_world[rr, c].astype(int) - without[rr, c]).sum() > 30  # the obstacle
@@ -204,3 +213,61 @@ def test_cli_without_egl(egl, tmp_path, sim_traj, capsys, monkeypatch):
     assert main(["render", str(run), "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "EGL is unavailable" in err and "apt-get install libegl1" in err
+
+
+def _drawn_distance(px: np.ndarray, idx: np.ndarray, upto: int) -> np.ndarray:
+    """Distance of each sample up to ``upto`` from the trail drawn there (kept, then upto), px."""
+    pts = np.vstack([px[idx[idx <= upto]], px[upto]])
+    a, b = pts[:-1], pts[1:]
+    q = px[:upto + 1, None]
+    ab = b - a
+    s = np.clip(np.sum((q - a) * ab, -1) / np.maximum(np.sum(ab * ab, -1), 1e-300), 0, 1)
+    return np.linalg.norm(q - a - s[..., None] * ab, axis=-1).min(axis=1)
+
+
+def test_chord_trail_stays_within_its_tolerance_at_every_frame():
+    # A path of arcs and straight runs (px), with a sub-pixel jitter and a long rest in place,
+    # like a robot's that settles: seeded, so the same path every run.
+    rng = np.random.default_rng(7)
+    s = np.linspace(0, 3 * np.pi, 3000)
+    path = np.column_stack([100 + 60 * np.cos(s) + 8 * s, 100 + 40 * np.sin(2 * s)])
+    path = np.vstack([path, np.repeat(path[-1:], 2000, axis=0)])
+    px = path + rng.uniform(-0.05, 0.05, path.shape)
+    tol = 0.25
+    idx = PL.chord_indices(px, tolerance=tol)
+    assert idx[0] == 0 and np.all(np.diff(idx) > 0)
+    # Each sample lies within tol of a candidate before it (a sample is a candidate once tol
+    # from the last one), each candidate within tol of its chord, and the last chord moves by
+    # at most tol where the frame's own sample replaces the last candidate: 3 tol in all.
+    for upto in (1, 500, 1234, 2999, 3500, len(px) - 1):
+        assert _drawn_distance(px, idx, upto).max() <= 3 * tol, upto
+    # The arc-length sampling keeps a sample every 0.9 px of a path whose jitter adds length.
+    assert len(idx) < len(PL.arc_indices(px, step=0.9)) / 3
+    assert len(PL.chord_indices(np.repeat(px[:1], 50, axis=0), tolerance=tol)) == 1
+
+
+def test_ring_chords_keep_the_sagitta_within_the_tolerance():
+    for radius in (3.0, 52.0, 222.0, 2000.0):
+        for tol in (0.1, 0.25, 1.0):
+            n = PL.ring_chords(radius, tolerance=tol, most=10_000)
+            assert radius * (1 - np.cos(np.pi / n)) <= tol  # sagitta of a chord of 2 pi / n
+            assert n == 8 or radius * (1 - np.cos(np.pi / (n - 1))) > tol  # and the fewest
+    assert PL.ring_chords(222.0, tolerance=0.01, most=160) == 160
+
+
+@pytest.mark.parametrize("kw", [dict(tolerance=float("nan")), dict(tolerance=-0.1),
+                                dict(tolerance=11.0), dict(detail=(2, 4)), dict(detail=(12,))])
+def test_look_refuses_bad_values(kw):
+    with pytest.raises(UserError, match="look"):
+        R.Look(**kw)
+
+
+def test_a_look_leaves_the_model_as_it_was(egl, built, sim_traj):
+    quality = (built.model.vis.quality.numslices, built.model.vis.quality.numstacks)
+    with R.Renderer(sim_traj, width=64, height=48, built=built, look=DEMO_LOOK) as r:
+        assert not r.scene.flags[R.mujoco.mjtRndFlag.mjRND_REFLECTION]
+    assert (built.model.vis.quality.numslices, built.model.vis.quality.numstacks) == quality
+    with R.Renderer(sim_traj, width=64, height=48, built=built) as r:
+        assert r.scene.flags[R.mujoco.mjtRndFlag.mjRND_REFLECTION]
+        assert np.array_equal(r._trail_idx[0], PL.arc_indices(sim_traj.pose[:, :2],
+                                                              step=0.6 * r.line_width))

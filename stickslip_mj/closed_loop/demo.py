@@ -157,11 +157,13 @@ def sheet_demo(folder: pathlib.Path, result: LoopResult, *,
                                     dpi=150).name)
 
 
-def video_part(run: pathlib.Path, path: pathlib.Path, part: int, parts: int) -> dict:
+def video_part(run: pathlib.Path, path: pathlib.Path, part: int, parts: int, *,
+               fps: float = DEMO_FPS, seconds: float | None = None) -> dict:
     """Render part ``part`` of ``parts`` of the demo's video of a saved run into ``path``.
 
-    The frames are the demo's (:data:`DEMO_FPS`, :data:`DEMO_LOOK`, top camera, 640 x 480);
-    part k holds frames [k n / parts, (k + 1) n / parts). Runs in a worker process.
+    The frames are the demo's (:data:`DEMO_LOOK`, top camera, 640 x 480; ``fps`` and the video's
+    length ``seconds`` as viz.video.video_times takes them); part k holds frames
+    [k n / parts, (k + 1) n / parts). Runs in a worker process.
 
     Returns:
         The file written, its frames, the playback speed and the part's wall and CPU time.
@@ -173,12 +175,12 @@ def video_part(run: pathlib.Path, path: pathlib.Path, part: int, parts: int) -> 
     timings: dict = {}
     with timed(timings, "part"):
         traj = Trajectory.load(run)
-        times, speed = video_times(traj, DEMO_FPS, None)
+        times, speed = video_times(traj, fps, seconds)
         lo, hi = part * len(times) // parts, (part + 1) * len(times) // parts
         with Renderer(traj, camera="top", width=640, height=480, look=DEMO_LOOK) as r:
             frames = (r.render(int(i), overlay=True)
                       for i in nearest_samples(traj, times[lo:hi]))
-            out = write_video(frames, path, fps=DEMO_FPS, total=hi - lo, progress=False)
+            out = write_video(frames, path, fps=fps, total=hi - lo, progress=False)
     return {"path": str(out), "frames": hi - lo, "playback_speed": speed, **timings["part"]}
 
 

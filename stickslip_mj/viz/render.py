@@ -354,11 +354,11 @@ def check_size(width, height) -> None:
 def iter_frames(traj: Trajectory | Sequence[Trajectory], times: Sequence[float], *,
                 camera: str = "top",
                 width: int = 640, height: int = 480, view: CameraView | None = None,
-                trail: bool = True, overlay: bool = False, built: BuiltModel | None = None
-                ) -> Iterator[np.ndarray]:
+                trail: bool = True, overlay: bool = False, built: BuiltModel | None = None,
+                look: Look = Look()) -> Iterator[np.ndarray]:
     """Yield the image at each time (the recorded sample at or before it), (H, W, 3) uint8."""
     with Renderer(traj, camera=camera, width=width, height=height, view=view,
-                  built=built) as r:
+                  built=built, look=look) as r:
         for i in nearest_samples(r.traj, np.asarray(times, float)):
             yield r.render(int(i), trail=trail, overlay=overlay)
 
@@ -366,7 +366,8 @@ def iter_frames(traj: Trajectory | Sequence[Trajectory], times: Sequence[float],
 def render_frames(traj: Trajectory | Sequence[Trajectory], *, camera: str = "top",
                   width: int = 640, height: int = 480,
                   times: Sequence[float] | None = None, view: CameraView | None = None,
-                  trail: bool = True, built: BuiltModel | None = None) -> np.ndarray:
+                  trail: bool = True, built: BuiltModel | None = None, look: Look = Look()
+                  ) -> np.ndarray:
     """Render the trajectory at ``times`` (default: every sample), (n, height, width, 3) uint8.
 
     Raises:
@@ -374,7 +375,7 @@ def render_frames(traj: Trajectory | Sequence[Trajectory], *, camera: str = "top
     """
     times = as_list(traj)[0].t if times is None else np.asarray(times, float)
     frames = list(iter_frames(traj, times, camera=camera, width=width, height=height, view=view,
-                              trail=trail, built=built))
+                              trail=trail, built=built, look=look))
     return np.stack(frames) if frames else np.zeros((0, height, width, 3), np.uint8)
 
 
