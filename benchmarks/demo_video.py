@@ -29,7 +29,8 @@ SETTINGS = {
     "no reflection": Look(reflection=False),
     f"chords within {DEMO_LOOK.tolerance:g} px": Look(tolerance=DEMO_LOOK.tolerance),
     f"capsules {DEMO_LOOK.detail[0]} x {DEMO_LOOK.detail[1]}": Look(detail=DEMO_LOOK.detail),
-    "the demo's look (all three)": DEMO_LOOK,
+    f"shadow map {DEMO_LOOK.shadow_size} px": Look(shadow_size=DEMO_LOOK.shadow_size),
+    "the demo's look (all four)": DEMO_LOOK,
 }
 
 
@@ -74,7 +75,7 @@ def main() -> None:
         folder.mkdir(parents=True, exist_ok=True)
         mid = args.frames // 2
         for name, stem in (("full (stickslip render)", "frame_full"),
-                           ("the demo's look (all three)", "frame_demo")):
+                           ("the demo's look (all four)", "frame_demo")):
             iio.imwrite(folder / f"{stem}.png", images[name][mid])
         print(f"frame {mid} (t = {traj.t[idx[mid]]:.2f} s): {folder}/frame_full.png, "
               f"{folder}/frame_demo.png")

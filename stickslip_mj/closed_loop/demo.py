@@ -35,7 +35,7 @@ from stickslip_mj.progress import Progress
 from stickslip_mj.viz.plots import axes_figure, save_figure
 from stickslip_mj.viz.render import Look
 
-DEMO_LOOK = Look(reflection=False, tolerance=0.25, detail=(12, 4))
+DEMO_LOOK = Look(reflection=False, tolerance=0.25, detail=(12, 4), shadow_size=1024)
 """The demo video's look: lighter than ``stickslip render``'s at about the same picture
 (benchmarks/demo_video.py measures both: docs/cost.md)."""
 DEMO_FPS = 20.0  # frames per video second: the robot moves at most 2.6 px a frame at 10 mm/s

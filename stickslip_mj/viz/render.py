@@ -77,11 +77,13 @@ class Look:
             stay within this many pixels of the path and of the circles (viz.polyline).
         detail: (slices, stacks) of the capsules' and spheres' meshes, or None for the model's
             (MuJoCo's default 28 x 16); the robot's meshes are not affected.
+        shadow_size: side of the light's shadow map, px, or None for the model's (4096).
     """
 
     reflection: bool = True
     tolerance: float = 0.0
     detail: tuple[int, int] | None = None
+    shadow_size: int | None = None
 
     def __post_init__(self):
         if not (math.isfinite(self.tolerance) and 0.0 <= self.tolerance <= 10.0):
@@ -90,6 +92,9 @@ class Look:
                                             and 2 <= self.detail[1] <= 100):
             raise UserError(f"look detail must be (slices 3..100, stacks 2..100), got "
                             f"{self.detail!r}")
+        if self.shadow_size is not None and not 64 <= self.shadow_size <= 16384:
+            raise UserError(f"look shadow_size must be from 64 to 16384 px, got "
+                            f"{self.shadow_size!r}")
 
 
 def _egl_context(width: int, height: int):
@@ -165,13 +170,15 @@ class Renderer:
             MAX_SEGMENTS + _GOAL_SEGMENTS + 2))
         self.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = look.reflection
         self._gl = _egl_context(self.width, self.height)
-        quality = (m.vis.quality.numslices, m.vis.quality.numstacks)
-        if look.detail is not None:  # read when the context is made: the model stays as it was
-            m.vis.quality.numslices, m.vis.quality.numstacks = look.detail
+        q = m.vis.quality
+        kept = (q.numslices, q.numstacks, q.shadowsize)
+        # Read when the context is made: the model is put back as it was.
+        q.numslices, q.numstacks = look.detail or kept[:2]
+        q.shadowsize = look.shadow_size or kept[2]
         try:
             self._ctx = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_150)
         finally:
-            m.vis.quality.numslices, m.vis.quality.numstacks = quality
+            q.numslices, q.numstacks, q.shadowsize = kept
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx)
         self._rect = mujoco.MjrRect(0, 0, self.width, self.height)
         self._buf = np.empty((self.height, self.width, 3), np.uint8)
