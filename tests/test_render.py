@@ -256,17 +256,19 @@ def test_ring_chords_keep_the_sagitta_within_the_tolerance():
 
 
 @pytest.mark.parametrize("kw", [dict(tolerance=float("nan")), dict(tolerance=-0.1),
-                                dict(tolerance=11.0), dict(detail=(2, 4)), dict(detail=(12,))])
+                                dict(tolerance=11.0), dict(detail=(2, 4)), dict(detail=(12,)),
+                                dict(shadow_size=10)])
 def test_look_refuses_bad_values(kw):
     with pytest.raises(UserError, match="look"):
         R.Look(**kw)
 
 
 def test_a_look_leaves_the_model_as_it_was(egl, built, sim_traj):
-    quality = (built.model.vis.quality.numslices, built.model.vis.quality.numstacks)
+    q = built.model.vis.quality
+    quality = (q.numslices, q.numstacks, q.shadowsize)
     with R.Renderer(sim_traj, width=64, height=48, built=built, look=DEMO_LOOK) as r:
         assert not r.scene.flags[R.mujoco.mjtRndFlag.mjRND_REFLECTION]
-    assert (built.model.vis.quality.numslices, built.model.vis.quality.numstacks) == quality
+    assert (q.numslices, q.numstacks, q.shadowsize) == quality
     with R.Renderer(sim_traj, width=64, height=48, built=built) as r:
         assert r.scene.flags[R.mujoco.mjtRndFlag.mjRND_REFLECTION]
         assert np.array_equal(r._trail_idx[0], PL.arc_indices(sim_traj.pose[:, :2],

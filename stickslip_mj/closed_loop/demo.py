@@ -18,6 +18,7 @@ reads the saved run. ``summary.json`` records each part's wall and CPU time.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import multiprocessing
 import pathlib
 import time
@@ -195,6 +196,19 @@ def _side(folder: pathlib.Path, scenario: PhysicsScenario, preset: str,
     return axes, kin, timings
 
 
+def _return_freed_memory() -> None:
+    """Give the heap's freed pages back to the system (glibc's ``malloc_trim``; elsewhere none).
+
+    The physics' many small allocations leave about 50 MB per simulated second freed but held
+    (measured: 1 s of both laws, 206 MB resident, 154 MB after the trim); handing it back
+    before the video's two workers start keeps the demo's processes together under 2 GB.
+    """
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
+
+
 def _call(pool: ProcessPoolExecutor | None, fn, *args) -> Future:
     """``fn(*args)`` in the pool, or here and now (a finished future) without one."""
     if pool is not None:
@@ -242,6 +256,7 @@ def run_demo(folder: pathlib.Path, scenario: PhysicsScenario, *, preset: str,
         side = _call(pool, _side, folder, scenario, preset, report)
         with timed(timings, "physics, both laws"):
             phys = physics_demo(scenario, preset, t_end, quiet=quiet)
+        _return_freed_memory()
         with timed(timings, "save runs, physics figures"):
             saved = save_physics(folder, scenario, phys, report=report)
         summary: dict = {}
