@@ -39,7 +39,7 @@ from stickslip_mj.viz.render import Look
 DEMO_LOOK = Look(reflection=False, tolerance=0.25, detail=(12, 4), shadow_size=1024)
 """The demo video's look: lighter than ``stickslip render``'s at about the same picture
 (benchmarks/demo_video.py measures both: docs/cost.md)."""
-DEMO_FPS = 20.0  # frames per video second: the robot moves at most 2.6 px a frame at 10 mm/s
+DEMO_FPS = 20.0  # frames per video second: the robot moves at most 1.9 px a frame at 10 mm/s
 
 AXES_DRIVES = {
     "+x": (Axis.X, 1), "-x": (Axis.X, -1), "+y": (Axis.Y, 1), "-y": (Axis.Y, -1),
