@@ -36,10 +36,11 @@ def test_video_parts_join_into_the_whole_video(egl, run_file, tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["v.mp4"]  # the parts and the list are gone
 
 
-def _numbers(summary: dict) -> dict:
+def _numbers(summary: dict, folder) -> dict:
     """The summary without what differs between runs of the same bits (times, where, how)."""
     drop = {"wall_s", "timings", "workers", "render", "summary"}
-    return json.loads(json.dumps({k: v for k, v in summary.items() if k not in drop}))
+    text = json.dumps({k: v for k, v in summary.items() if k not in drop})
+    return json.loads(text.replace(str(folder), "DIR"))
 
 
 @pytest.mark.slow  # two demos of 0.02 s (axes, kinematic runs, figures, a 200-frame video)
@@ -55,7 +56,7 @@ def test_parallel_demo_is_the_same_bits_as_in_sequence(egl, tmp_path):
                      workers=1)
     par = D.run_demo(two, scenario, preset="as-built", t_end=0.02, video=True, quiet=True,
                      workers=2)
-    assert _numbers(seq) == _numbers(par)
+    assert _numbers(seq, one) == _numbers(par, two)
     for name in ("physics_favoured", "physics_whole-space", "physics_favoured_control",
                  "physics_whole-space_control"):
         a, b = np.load(one / f"{name}.npz"), np.load(two / f"{name}.npz")
