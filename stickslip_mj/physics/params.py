@@ -357,10 +357,14 @@ class Numerics:
     contact_impedance: float = 1.0e-3
     impratio: float = 1.0e8
     noslip_iterations: int = 0
-    tolerance: float = 1e-10
+    # PGS at tolerance 1e-6 and 50 iterations: the cheapest row of the solver study
+    # (docs/solver.md) that keeps the regular steps within its 2% rule (Newton's to 5e-10) and
+    # the feet stuck at rest every step (tests/test_contact.py), at 0.84 of Newton's cost per
+    # step. Newton (tolerance 1e-10) stays selectable: --set numerics.solver=Newton.
+    tolerance: float = 1e-6
     iterations: int = 50
     integrator: str = "implicitfast"
-    solver: str = "Newton"
+    solver: str = "PGS"
 
 
 # Numerics fields added after the maps began to record their numerics, with the value every
