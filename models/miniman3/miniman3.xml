@@ -20,9 +20,12 @@
   <!-- timestep 2 us, elliptic cones, impratio 1e8, no no-slip pass: the cheapest setting
        within 2% of the finest at the regular drive points (README.md, "Numerical
        convergence"). With the friction rows' deadbeat damping (scene.xml's contact pairs) a
-       foot holding the full cone mu N creeps 9.6 nm/s at impratio 1e8 (docs/contact.md). -->
+       foot holding the full cone mu N creeps 9.6 nm/s at impratio 1e8 (docs/contact.md).
+       PGS at tolerance 1e-6: the cheapest solver setting within that rule whose feet stay
+       stuck at rest, Newton's steps to 5e-10 at 0.84 of its cost (docs/solver.md). -->
   <option timestep="2e-6" integrator="implicitfast" cone="elliptic" impratio="1e8"
-          tolerance="1e-10" iterations="50" noslip_iterations="0" gravity="0 0 -9.81"/>
+          solver="PGS" tolerance="1e-6" iterations="50" noslip_iterations="0"
+          gravity="0 0 -9.81"/>
 
   <asset>
     <mesh name="platform" file="platform.stl"/>
