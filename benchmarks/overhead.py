@@ -4,7 +4,9 @@
   rollouts, recording, checks) against a bare `mujoco.rollout` of the same model, initial state
   and controls (controls generated beforehand, nothing recorded but the state it returns);
 * batched runs on 2 threads against 1;
-* the real-time factor at the default settings.
+* the real-time factor at the default settings;
+* the bare rollout at the default solver (PGS) against Newton at tolerance 1e-10, the former
+  default (docs/solver.md), interleaved.
 
     python benchmarks/overhead.py
 """
@@ -32,6 +34,17 @@ def best(fn) -> float:
         fn()
         times.append(time.perf_counter() - t)
     return min(times)
+
+
+def best_interleaved(fns, rounds: int = 2 * REPEATS) -> list[float]:
+    """The best time of each function, called in turn ``rounds`` times (a shared machine)."""
+    times = [[] for _ in fns]
+    for _ in range(rounds):
+        for fn, ts in zip(fns, times, strict=True):
+            t = time.perf_counter()
+            fn()
+            ts.append(time.perf_counter() - t)
+    return [min(ts) for ts in times]
 
 
 def main() -> None:
@@ -71,6 +84,18 @@ def main() -> None:
     print(f"speed-up of 2 threads over 1: {one / two:.2f}x (target >= 1.8x)")
     print(f"\nreal-time factor at the default settings (one core): {SIM_TIME / ours:.3f} "
           f"(1 s of robot motion takes {ours / SIM_TIME:.1f} s)")
+
+    newton = build_model(built.preset.with_numerics(solver="Newton", tolerance=1e-10))
+    nstate = settled_state(newton)[None]
+    ndata = mujoco.MjData(newton.model)
+    pgs_t, newton_t = best_interleaved([lambda: rollout.rollout(m, data[0], state, ctrl),
+                                        lambda: rollout.rollout(newton.model, ndata, nstate, ctrl)])
+    num = built.preset.numerics
+    print(f"\nbare mujoco.rollout, same controls, interleaved (best of {2 * REPEATS})")
+    print(f"{'':32s} | {'us/step':>8s} | {'ratio':>6s}")
+    print(f"{f'{num.solver} {num.tolerance:g} (default)':32s} | {pgs_t / n * 1e6:8.3f} | "
+          f"{pgs_t / newton_t:6.3f}")
+    print(f"{'Newton 1e-10 (former default)':32s} | {newton_t / n * 1e6:8.3f} | {1.0:6.3f}")
 
 
 if __name__ == "__main__":

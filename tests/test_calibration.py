@@ -145,11 +145,23 @@ def test_load_refuses_foreign_and_broken_files(tmp_path, built):
                                                    + 1))
     with pytest.raises(UserError, match="other numerical settings"):
         InverseMap.load(path, other)
-    # The shipped maps predate the recorded solver (Newton then, params.NUMERICS_BEFORE_RECORDED):
-    # they load on the default, and are refused for another solver.
-    assert "solver" not in InverseMap.load(path, built).provenance["numerics"]
+    # The shipped maps record their solver (PGS, the default since docs/solver.md's study): they
+    # load on the default, and are refused for another solver.
+    shipped_map = InverseMap.load(path, built)
+    assert shipped_map.provenance["numerics"]["solver"] == "PGS"
     with pytest.raises(UserError, match="other numerical settings"):
-        InverseMap.load(path, build_model(built.preset.with_numerics(solver="PGS")))
+        InverseMap.load(path, build_model(built.preset.with_numerics(solver="Newton")))
+    # A map made before the solver was recorded was made with Newton
+    # (params.NUMERICS_BEFORE_RECORDED): refused on the default, accepted on Newton at its
+    # tolerance of the time.
+    before = {k: v for k, v in shipped_map.provenance["numerics"].items() if k != "solver"}
+    legacy = InverseMap(shipped_map.calibration, {**shipped_map.provenance,
+                                                  "numerics": {**before, "tolerance": 1e-10}}
+                        ).save(tmp_path / "legacy.npz")
+    with pytest.raises(UserError, match="other numerical settings"):
+        InverseMap.load(legacy, built)
+    newton = build_model(built.preset.with_numerics(solver="Newton", tolerance=1e-10))
+    assert "solver" not in InverseMap.load(legacy, newton).provenance["numerics"]
     with pytest.raises(UserError, match="does not exist"):
         InverseMap.load(tmp_path / "none.npz", built)
     bad = tmp_path / "bad.npz"

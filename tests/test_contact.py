@@ -116,16 +116,18 @@ def _creep_bound(built) -> float:
     return 0.01 * built.preset.robot.stroke
 
 
-@pytest.mark.parametrize("numerics", [{}, {"timestep": 0.5e-6}, {"solver": "PGS"}],
-                         ids=["default", "finest", "pgs"])
+@pytest.mark.parametrize("numerics", [{}, {"timestep": 0.5e-6},
+                                      {"solver": "Newton", "tolerance": 1e-10}],
+                         ids=["default", "finest", "newton"])
 def test_feet_at_rest_stick_every_step(nominal, numerics):
     """At rest at 0 V no foot is loaded tangentially, so no foot's friction may sit at the cone.
 
     Model 0.2.0 failed this: with the friction rows damped as the normal row, their per-step gain
     was 15 (> 2, model.friction_solref), and every foot's friction flipped between +-mu N each
     step, the foot at +-mu N dt / (2 m_tip) (717 um/s at 2 us). 10 ms, every step, every foot.
-    PGS, the cheapest solver of benchmarks/convergence.py, holds it too (CG does not: its feet
-    move at up to 0.5 um/s at rest, docs/solver.md).
+    The default solver is PGS, the cheapest of benchmarks/convergence.py that holds it; Newton,
+    the former default, holds it too (CG does not: its feet move at up to 0.5 um/s at rest,
+    docs/solver.md).
     """
     built = build_model(nominal.preset.with_numerics(**numerics)) if numerics else nominal
     mu = built.preset.robot.friction

@@ -89,7 +89,7 @@ def test_robots_of_one_scene_do_not_interact():
       creep and two below a coupling.
     - the driven robot: its steady velocity in the scene differs from its velocity alone by no
       more than twice what the robot alone changes when only the solver's termination changes
-      (tolerance 1e-10 against 0): the spread that numerical perturbations alone produce.
+      (the default tolerance against 0): the spread that numerical perturbations alone produce.
     Velocities are weighted with the 10 mm leg radius on theta (foot arcs).
     """
     duration, skip = 0.15, 0.05  # the body is at speed after about 19 ms (mu g)
