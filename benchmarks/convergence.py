@@ -16,7 +16,7 @@ The cost column is the wall time of the measurement itself. The machine is share
 table gives the rows at the default timestep and impratio against the default: their drift at
 all four drives, and their cost as a ratio to the default's from short measurements of each
 setting taken in turn (interleaved, CPU time, median over ROUNDS), which is the cost to compare; the
-default repeated as a row of its own (Newton, tolerance 1e-10) shows that ratio's noise. The
+default repeated as a row of its own (PGS, tolerance 1e-6) shows that ratio's noise. The
 per-step contact behaviour (feet at rest stick every step, tests/test_contact.py) is a separate
 requirement for adopting a setting: `--contact` prints it for the solver rows.
 
