@@ -103,7 +103,10 @@ def creep_damping() -> None:
     print("| impratio | sway x | yaw | heave | pitch | yaw predicted: k^2 / (c_f w^2) / c |")
     print("|---|---|---|---|---|---|")
     for imp in (1e9, 1e8, 1e7, 1e6):
-        preset = get_preset("nominal").with_numerics(impratio=imp)
+        # The finite differences need the solver converged below their step's effect: PGS at
+        # the default tolerance (1e-6) gives spurious modes at impratio 1e7 and 1e6, at 1e-10
+        # at 1e6; at 1e-12 none (docs/solver.md). Newton at 1e-10 gave none either.
+        preset = get_preset("nominal").with_numerics(impratio=imp, tolerance=1e-12)
         built = build_model(preset)
         cmp = compare_modes(built)
         cells = " | ".join(f"{cmp.linearised_damping[k] / cmp.closed_form_damping[k] - 1:+.2%}"

@@ -53,10 +53,11 @@ def test_team_refuses_what_one_scene_cannot_hold():
         build_team_model(["as-built", "no-such-robot"], WORLD)
 
 
-def _drive(built, starts, commands, duration, tolerance=None):
+def _drive(built, starts, commands, duration, tolerance=None, timestep_scale=1.0):
     """Poses every CHUNK, (k, nrobot, 3); robots without a command at zero volts."""
     if tolerance is not None:
         built.model.opt.tolerance = tolerance
+    built.model.opt.timestep *= timestep_scale
     runner = Runner(built, record_every=50)
     runner.reset(starts)
     drives = [Drive(s.preset.robot, s.preset.amplifier) for s in built.robots]
@@ -88,8 +89,12 @@ def test_robots_of_one_scene_do_not_interact():
       "Creep"). It must stay below 1% of the driven robot's displacement, two orders above the
       creep and two below a coupling.
     - the driven robot: its steady velocity in the scene differs from its velocity alone by no
-      more than twice what the robot alone changes when only the solver's termination changes
-      (the default tolerance against 0): the spread that numerical perturbations alone produce.
+      more than twice the spread that numerical perturbations alone produce in the robot alone:
+      the larger of two, the solver's termination (the default tolerance against 0) and the
+      timestep changed by one part in 1e12 (the last-bit change of docs/solver.md). At 1 kHz
+      the robot rocks, so each perturbation is one draw of that spread: on Newton the
+      termination alone moved the velocity by 0.67 mm/s, on PGS by 0.29 mm/s, less than the
+      1e-12 timestep change's 0.50 (docs/solver.md).
     Velocities are weighted with the 10 mm leg radius on theta (foot arcs).
     """
     duration, skip = 0.15, 0.05  # the body is at speed after about 19 ms (mu g)
@@ -103,8 +108,11 @@ def test_robots_of_one_scene_do_not_interact():
     alone = _drive(build_navigation_model("as-built", WORLD), STARTS[0], [DRIVE], duration)
     exact = _drive(build_navigation_model("as-built", WORLD), STARTS[0], [DRIVE], duration,
                    tolerance=0.0)
+    shifted = _drive(build_navigation_model("as-built", WORLD), STARTS[0], [DRIVE], duration,
+                     timestep_scale=1 + 1e-12)
     v_team, v_alone = _velocity(team[:, 0], skip), _velocity(alone[:, 0], skip)
-    spread = np.linalg.norm((_velocity(exact[:, 0], skip) - v_alone) * w)
+    spread = max(np.linalg.norm((_velocity(run[:, 0], skip) - v_alone) * w)
+                 for run in (exact, shifted))
     assert spread > 0
     assert np.linalg.norm((v_team - v_alone) * w) <= 2 * spread
 
