@@ -22,7 +22,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from controllers import NavigationFunction  # noqa: E402
-from controllers.navigation import (  # noqa: E402
+from controllers.grid_check import (  # noqa: E402
     check_k,
     descend_ratio,
     grid_candidates,

@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from controllers import load_multi_scenario, load_scenario, simulate, simulate_multi
-from controllers.multi import check_k_multi
+from controllers.grid_check import check_k, plane_grid
 from controllers.navcheck import start_requests
-from controllers.navigation import check_k, plane_grid
 from controllers.scenario import k_bound
+from controllers.team_check import check_k_multi
 
 ROOT = Path(__file__).resolve().parents[1] / "scenarios"
 

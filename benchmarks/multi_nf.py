@@ -28,10 +28,10 @@ import numpy as np
 from controllers import (
     Disc,
     MultiFavouredController,
-    MultiNavigationFunction,
     MultiRobotWorld,
     MultiWholeSpaceController,
     PaperError,
+    TeamNavigationFunction,
     check_k_multi,
     simulate_multi,
 )
@@ -58,7 +58,7 @@ def cost_table(max_n: int) -> None:
         world = MultiRobotWorld(Disc((0.0, 0.0), 0.1), OBSTACLES, (0.008,) * n)
         pos = world.sample_free(rng, 1025, margin=1e-3)
         q = np.concatenate([pos, rng.uniform(-np.pi, np.pi, (1025, n, 1))], axis=2)
-        nav = MultiNavigationFunction(world, q[0], 4.0)
+        nav = TeamNavigationFunction(world, q[0], 4.0)
         one = q[1:2]
         batch = q[1:]
         t1 = per_call(lambda: nav.value_and_gradient(one), 200)  # noqa: B023
@@ -80,7 +80,7 @@ def swap_table() -> None:
     c = 0.04 * math.cos(math.radians(30))
     start = np.array([[0.0, 0.04, 0.0], [-c, -0.02, 0.0], [c, -0.02, 0.0]])
     goal = start * np.array([-1.0, -1.0, 1.0])
-    nav = MultiNavigationFunction(world, goal, 3.0)  # choose_k_multi: k = 2 fails, 3 passes
+    nav = TeamNavigationFunction(world, goal, 3.0)  # choose_k_multi: k = 2 fails, 3 passes
     u_max = np.array([0.01, 0.01, 0.5])
     print("\nswap3, 60 s, dt 0.01 s, k 3, a 1/m; arrival = all robots within 100 um")
     print("law          h    shaping error   arrival (s)          min pair gap (mm)"

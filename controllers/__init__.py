@@ -8,6 +8,7 @@ from controllers.directions import (
     spanning_constant,
 )
 from controllers.errors import ScenarioError
+from controllers.grid_check import KCheck, check_k, choose_k
 from controllers.kinematic import (
     REACH_DISTANCE,
     BatchResult,
@@ -33,7 +34,6 @@ from controllers.laws import (
     rotation,
     whole_space_law,
 )
-from controllers.multi import MultiKCheck, MultiNavigationFunction, check_k_multi, choose_k_multi
 from controllers.multi_kinematic import MultiKinematicResult, RobotTrack, simulate_multi
 from controllers.multi_laws import (
     MultiController,
@@ -41,9 +41,8 @@ from controllers.multi_laws import (
     MultiWholeSpaceController,
     multi_a_for_period,
 )
-from controllers.multi_world import MultiRobotWorld, robot_pairs
 from controllers.navcheck import AUTO, K_LADDER, NavigationCheck
-from controllers.navigation import KCheck, NavigationFunction, check_k, choose_k
+from controllers.navigation import NavigationFunction, TeamNavigationFunction
 from controllers.scenario import (
     CONTROLLERS,
     ControllerSettings,
@@ -60,6 +59,8 @@ from controllers.scenario import (
     scenario_from_dict,
 )
 from controllers.se2 import se2_step, wrap_angle
+from controllers.team_check import MultiKCheck, check_k_multi, choose_k_multi
+from controllers.team_world import MultiRobotWorld, robot_pairs
 from controllers.transformation import TransformationNavigation
 from controllers.velocity_error import (
     ErrorFunction,
@@ -95,7 +96,7 @@ __all__ = [
     "MultiFavouredController",
     "MultiKCheck",
     "MultiKinematicResult",
-    "MultiNavigationFunction",
+    "TeamNavigationFunction",
     "TransformationNavigation",
     "MultiRobotWorld",
     "MultiScenario",

@@ -10,8 +10,8 @@ import numpy as np
 
 from controllers.errors import ScenarioError
 from controllers.kinematic import REACH_DISTANCE
-from controllers.multi import MultiNavigationFunction
 from controllers.multi_laws import MultiController
+from controllers.navigation import TeamNavigationFunction
 from controllers.se2 import se2_step, wrap_angle
 from controllers.velocity_error import ErrorFunction, ErrorModel, as_error_model
 
@@ -139,7 +139,7 @@ def _error_models(error_model: ErrorSpec | Sequence[ErrorSpec], n: int) -> list[
 
 
 def simulate_multi(
-    nav: MultiNavigationFunction,
+    nav: TeamNavigationFunction,
     controller: MultiController,
     error_model: ErrorSpec | Sequence[ErrorSpec] = None,
     *,

@@ -11,7 +11,7 @@ import numpy as np
 from controllers.errors import ScenarioError
 from controllers.laws import Argmax, check_hysteresis, favoured_law, whole_space_law
 from controllers.line_search import LineSearch
-from controllers.multi import MultiNavigationFunction
+from controllers.navigation import TeamNavigationFunction
 from controllers.shaping import Shaping, log_shaped, to_body_frame
 
 
@@ -56,7 +56,7 @@ def _per_robot_scalar(value: object, n: int, what: str, unit: str, *, low: float
     return arr
 
 
-def _axis_scales(nav: MultiNavigationFunction, argmax: Argmax) -> np.ndarray:
+def _axis_scales(nav: TeamNavigationFunction, argmax: Argmax) -> np.ndarray:
     """``(N, 3)``: ``[1, 1, L_i]`` for the rate rule (a in 1/m on every axis), ones for paper."""
     ones = np.ones(nav.n_robots)
     if argmax is Argmax.PAPER:
@@ -64,7 +64,7 @@ def _axis_scales(nav: MultiNavigationFunction, argmax: Argmax) -> np.ndarray:
     return np.stack([ones, ones, nav.heading_lengths], axis=1)
 
 
-def _body_gradients(nav: MultiNavigationFunction, q: np.ndarray, shaping: Shaping) -> np.ndarray:
+def _body_gradients(nav: TeamNavigationFunction, q: np.ndarray, shaping: Shaping) -> np.ndarray:
     log_phi, grad = nav.log_value_and_gradient(q)
     if shaping is Shaping.LOG:
         grad = log_shaped(grad, log_phi)
@@ -101,7 +101,7 @@ class MultiFavouredController:
             robots, so each keeps its axis and sign).
     """
 
-    nav: MultiNavigationFunction
+    nav: TeamNavigationFunction
     u_max: np.ndarray
     a: float | np.ndarray = 1.0
     argmax: Argmax = Argmax.RATE
@@ -176,7 +176,7 @@ class MultiWholeSpaceController:
         line_search: As :attr:`MultiFavouredController.line_search`.
     """
 
-    nav: MultiNavigationFunction
+    nav: TeamNavigationFunction
     u_max: np.ndarray
     a: float | np.ndarray = 1.0
     shaping: Shaping = Shaping.NONE
@@ -218,7 +218,7 @@ class MultiWholeSpaceController:
 
 
 def multi_a_for_period(
-    nav: MultiNavigationFunction,
+    nav: TeamNavigationFunction,
     u_max: np.ndarray,
     dt: float,
     *,
@@ -227,7 +227,7 @@ def multi_a_for_period(
 ) -> np.ndarray:
     """Per-robot ``a`` (1/m) for which the sampled law does not overshoot at the goal, ``(N,)``.
 
-    The goal Hessian is diagonal per robot (:meth:`MultiNavigationFunction.goal_hessian`), so
+    The goal Hessian is diagonal per robot (:meth:`TeamNavigationFunction.goal_hessian`), so
     each robot's axes decay as in :func:`~controllers.laws.a_for_period`; this returns the ``a_i``
     giving ``max_axes lambda dt = target`` for each robot.
     """

@@ -23,8 +23,9 @@ from typing import Any
 import numpy as np
 
 from controllers.errors import ScenarioError
-from controllers.multi import MultiNavigationFunction, check_k_multi
-from controllers.navigation import NavigationFunction, check_k, plane_grid
+from controllers.grid_check import check_k, plane_grid
+from controllers.navigation import NavigationFunction, TeamNavigationFunction
+from controllers.team_check import check_k_multi
 
 AUTO = "auto"
 """``[navigation] k = "auto"``: the smallest k of :data:`K_LADDER` that passes the check."""
@@ -163,10 +164,10 @@ class NavigationCheck:
         }
 
 
-def _fails(nav: NavigationFunction | MultiNavigationFunction, start: np.ndarray,
+def _fails(nav: NavigationFunction | TeamNavigationFunction, start: np.ndarray,
            grid: Any) -> tuple[bool, Any, bool | None]:
     """``(ok, spurious minima, start converged)`` of one k."""
-    if isinstance(nav, MultiNavigationFunction):
+    if isinstance(nav, TeamNavigationFunction):
         c = check_k_multi(nav, starts=start[None])
         conv = bool(c.starts_converged[0])
         return c.ok and conv, c.spurious_minima, conv
@@ -181,9 +182,9 @@ def _where(minima: tuple[Any, ...]) -> str:
     return f"{shown}{more} mm"
 
 
-def resolve_k(nav: NavigationFunction | MultiNavigationFunction, k_setting: float | str,
+def resolve_k(nav: NavigationFunction | TeamNavigationFunction, k_setting: float | str,
               start: np.ndarray, bound: float = math.inf
-              ) -> tuple[NavigationFunction | MultiNavigationFunction, NavigationCheck]:
+              ) -> tuple[NavigationFunction | TeamNavigationFunction, NavigationCheck]:
     """Check a Rimon-Koditschek function's k, or pick it (``"auto"``), before a run.
 
     Args:
@@ -201,7 +202,7 @@ def resolve_k(nav: NavigationFunction | MultiNavigationFunction, k_setting: floa
             the ladder passes.
     """
     t0 = time.perf_counter()
-    team = isinstance(nav, MultiNavigationFunction)
+    team = isinstance(nav, TeamNavigationFunction)
     grid = None if team else plane_grid(nav)
     method = "descents" if team else "grid"
     tried: list[float] = []
@@ -238,7 +239,7 @@ def _top(bound: float) -> float:
     return max((float(k) for k in K_LADDER if k <= bound), default=1.0)
 
 
-def _first_passing(nav: NavigationFunction | MultiNavigationFunction, start: np.ndarray,
+def _first_passing(nav: NavigationFunction | TeamNavigationFunction, start: np.ndarray,
                    grid: Any, tried: list[float], bound: float) -> float | None:
     """The smallest k of :data:`K_LADDER` within ``bound`` that passes (appended to ``tried``)."""
     for k in K_LADDER:

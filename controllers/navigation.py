@@ -1,13 +1,23 @@
-"""Rimon-Koditschek navigation function on q = [x, y, theta] and a check that k is large enough."""
+"""The Rimon-Koditschek navigation function of N >= 1 disc robots: one kernel, two views.
+
+One robot's function is the team's of one: :class:`NavigationFunction` (poses ``(n, 3)``) and
+:class:`TeamNavigationFunction` (configurations ``(m, N, 3)``) both evaluate the one kernel,
+:func:`evaluate` on a :class:`Frame`, in logs (no power of gamma or product of betas over- or
+underflows for any k >= 1), with the precision fix of :func:`log_phi_from_parts` in one place.
+They differ only in how ``log phi`` is formed on the plateau far from the goal (``plateau``): the
+one robot keeps :data:`PLATEAU`, which the shipped runs' bits rest on, the team the exact form.
+The k checks are :mod:`controllers.grid_check` (one robot) and :mod:`controllers.team_check`.
+"""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from controllers.errors import ScenarioError
+from controllers.team_world import MultiRobotWorld
 from controllers.world import SphereWorld
 
 PLATEAU = 1e-10
@@ -89,23 +99,165 @@ class LogPhiEvaluations:
 
 
 @dataclass(frozen=True)
+class Frame:
+    """The constants of phi for N robots in one world, every length divided by ``rho``.
+
+    ``rho = R_0 - min_i r_i`` (for one robot its free radius), ``p~ = (p - c_0) / rho``.
+
+    Attributes:
+        c0: Workspace centre ``(2,)`` (m).
+        rho: The normalising length (m).
+        goals: Normalised goal positions ``(N, 2)``.
+        goal_theta: Goal headings ``(N,)`` (rad).
+        lengths: Heading lengths ``L_i`` ``(N,)`` (m).
+        h2: ``(L_i / rho)^2`` ``(N,)``, the heading terms' weights.
+        ratio: ``rho_i / rho = (R_0 - r_i) / rho`` ``(N,)`` (1 for the smallest robot).
+        centers: Normalised obstacle centres ``(M, 2)``.
+        radii: Normalised obstacle radii inflated by each robot ``(N, M)``.
+        pairs: Robot pairs ``(P, 2)``, ``i < j``.
+        contact: Normalised ``r_i + r_j`` per pair ``(P,)``.
+    """
+
+    c0: np.ndarray
+    rho: float
+    goals: np.ndarray
+    goal_theta: np.ndarray
+    lengths: np.ndarray
+    h2: np.ndarray
+    ratio: np.ndarray
+    centers: np.ndarray
+    radii: np.ndarray
+    pairs: np.ndarray
+    contact: np.ndarray
+
+    @staticmethod
+    def of(world: MultiRobotWorld | SphereWorld, goals: np.ndarray,
+           heading_lengths: np.ndarray) -> Frame:
+        """The frame of a team's world (or one robot's), goals ``(N, 3)``, lengths ``(N,)``."""
+        if isinstance(world, SphereWorld):
+            rho, robot_r = world.free_radius, np.array([world.robot_radius])
+            pairs, contact = np.empty((0, 2), dtype=int), np.empty(0)
+        else:
+            rho, robot_r = world.free_radius, world.radius_array
+            pairs, contact = world.pairs, world.contact_distances / rho
+        c0 = np.asarray(world.workspace.center, dtype=float)
+        ob_r = np.asarray([ob.radius for ob in world.obstacles], dtype=float)
+        centers = np.asarray([ob.center for ob in world.obstacles], dtype=float).reshape(-1, 2)
+        return Frame(
+            c0=c0, rho=rho, goals=(goals[:, :2] - c0) / rho, goal_theta=goals[:, 2],
+            lengths=heading_lengths, h2=(heading_lengths / rho) ** 2,
+            ratio=(world.workspace.radius - robot_r) / rho,
+            centers=(centers - c0) / rho, radii=(ob_r[None, :] + robot_r[:, None]) / rho,
+            pairs=pairs, contact=contact)
+
+
+def terms(f: Frame, q: np.ndarray) -> dict[str, np.ndarray]:
+    """gamma, its gradient and every factor of beta (with theirs) at configurations ``(m, N, 3)``.
+
+    * ``gamma = sum_i |p~_i - g~_i|^2 + (L_i / rho)^2 4 sin^2((theta_i - theta_gi) / 2)``
+      (``2 (1 - cos d)`` written as ``4 sin^2(d/2)``: smooth, 2pi-periodic, no cancellation);
+    * ``beta_i0 = (rho_i / rho)^2 - |p~_i|^2``, ``beta_io = |p~_i - c~_o|^2 - ((r_o + r_i)/rho)^2``;
+    * ``beta_ij = |p~_i - p~_j|^2 - ((r_i + r_j) / rho)^2`` for ``i < j``.
+
+    Returns:
+        ``gamma (m,)``, ``dgamma (m, N, 3)`` (wrt ``p~_i, theta_i``), ``own (m, N, 1 + M)``
+        (robot i's boundary, then obstacle factors), ``down (m, N, 1 + M, 2)`` (their gradients
+        wrt ``p~_i``), ``pair (m, P)`` and ``dpair (m, P, 2)`` (wrt ``p~_i``; ``p~_j``: minus).
+    """
+    p = (q[..., :2] - f.c0) / f.rho  # (m, N, 2)
+    dth = q[..., 2] - f.goal_theta  # (m, N)
+    dp = p - f.goals
+    gamma_i = np.sum(dp**2, axis=2) + 4 * f.h2 * np.sin(dth / 2) ** 2  # (m, N)
+    dgamma = np.concatenate([2 * dp, (2 * f.h2 * np.sin(dth))[..., None]], axis=2)
+    diff = p[:, :, None, :] - f.centers[None, None, :, :]  # (m, N, M, 2)
+    own = np.concatenate(
+        [(f.ratio**2 - np.sum(p**2, axis=2))[..., None], np.sum(diff**2, axis=3) - f.radii**2],
+        axis=2,
+    )
+    down = np.concatenate([-2 * p[:, :, None, :], 2 * diff], axis=2)
+    pr = f.pairs
+    dpair = p[:, pr[:, 0], :] - p[:, pr[:, 1], :]
+    pair = np.sum(dpair**2, axis=2) - f.contact**2
+    return {"gamma": gamma_i.sum(axis=1), "dgamma": dgamma, "own": own, "down": down,
+            "pair": pair, "dpair": 2 * dpair}
+
+
+def log_parts(f: Frame, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+    """``log gamma``, ``log beta``, the free mask and the terms at ``(m, N, 3)`` (any k)."""
+    t = terms(f, q)
+    m = len(q)
+    betas = np.concatenate([t["own"].reshape(m, -1), t["pair"]], axis=1)  # (m, F)
+    free = np.all(betas > 0, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lg = np.log(t["gamma"])  # -inf at the goal
+        lbi = np.log(np.where(betas > 0, betas, 1.0))  # (m, F)
+    t["lbi"] = lbi
+    return lg, lbi.sum(axis=1), free, t
+
+
+def evaluate(f: Frame, q: np.ndarray, k: float, want_grad: bool, *, plateau: float
+             ) -> tuple[np.ndarray, np.ndarray | None]:
+    """``log phi (m,)`` and, with ``want_grad``, ``grad phi (m, N, 3)`` at ``(m, N, 3)``.
+
+    ``grad phi = (1 - s) phi / gamma grad gamma - (phi / k) sum_f w_f grad beta_f`` with
+    ``1 - s = beta / (gamma^k + beta)`` and ``w_f = (beta / beta_f) / (gamma^k + beta)``, all
+    formed from logs. Outside the free set phi is 1 and its gradient 0. ``plateau`` is passed
+    to :func:`log_phi_from_parts`.
+    """
+    lg, lb, free, t = log_parts(f, q)
+    log_phi = log_phi_from_parts(lg, lb, free, k, plateau=plateau)
+    if not want_grad:
+        return log_phi, None
+    m, n = q.shape[:2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        big_l = np.logaddexp(k * lg, lb)  # log(gamma^k + beta)
+    phi = np.exp(log_phi)
+    phi_over_gamma = np.exp(-big_l / k)
+    one_minus_s = np.exp(lb - big_l)
+    wf = np.exp(lb[:, None] - t["lbi"] - big_l[:, None])  # (m, F)
+    n_own = t["own"].shape[2]
+    w_own = wf[:, : n * n_own].reshape(m, n, n_own)
+    dbeta = np.einsum("mnf,mnfd->mnd", w_own, t["down"])  # (m, N, 2)
+    pr = f.pairs
+    if len(pr):
+        contrib = wf[:, n * n_own :, None] * t["dpair"]  # (m, P, 2)
+        np.add.at(dbeta, (slice(None), pr[:, 0]), contrib)
+        np.add.at(dbeta, (slice(None), pr[:, 1]), -contrib)
+    grad = (one_minus_s * phi_over_gamma)[:, None, None] * t["dgamma"]
+    grad[..., :2] -= (phi / k)[:, None, None] * dbeta
+    grad[..., :2] /= f.rho  # d/dp = d/dp~ / rho
+    grad[~free] = 0.0
+    return log_phi, grad
+
+
+def goal_hessian(f: Frame, k: float, goals: np.ndarray) -> np.ndarray:
+    """Diagonal of the Hessian of phi at the goal, one row per robot ``(N, 3)``.
+
+    Near the goal ``phi = gamma beta_g^(-1/k) + O(|dQ|^4)`` and gamma has no gradient there, so
+    the Hessian is ``beta_g^(-1/k) diag(2/rho^2, 2/rho^2, 2 (L_i/rho)^2)`` per robot, exactly.
+    """
+    t = terms(f, goals[None])
+    beta_g = float(np.prod(t["own"][0]) * np.prod(t["pair"][0]))
+    n = len(goals)
+    rows = np.stack([np.ones(n), np.ones(n), f.lengths**2])
+    return 2 * beta_g ** (-1 / k) * rows.T / f.rho**2
+
+
+def _check_k(k: float) -> None:
+    if not (math.isfinite(k) and k >= 1):
+        raise ScenarioError(f"navigation.k must be a finite number >= 1, got {k}")
+
+
+@dataclass(frozen=True)
 class NavigationFunction(LogPhiEvaluations):
-    """phi(q) = gamma / (gamma^k + beta)^(1/k) for a sphere world, with a heading term.
+    """phi(q) = gamma / (gamma^k + beta)^(1/k) of one robot: the kernel's team of one.
 
     Lengths are normalised by the free workspace radius ``rho = R0 - r_robot`` (so beta_0 is in
-    [0, 1] and k does not depend on the unit of length). With ``p~ = (p - c0) / rho``:
-
-    * ``beta_0 = 1 - |p~|^2``, ``beta_i = |p~ - c~_i|^2 - r~_i^2`` (radii inflated by the robot),
-      ``beta = prod_i beta_i``;
-    * ``gamma = |p~ - g~|^2 + (L_theta / rho)^2 * 2 (1 - cos(theta - theta_goal))``.
-
-    ``2 (1 - cos d) = (2 sin(d/2))^2`` equals ``wrap(d)^2`` to fourth order, is smooth and
-    2pi-periodic, so no wrapping discontinuity enters the gradient. ``L_theta`` (m) turns a heading
-    error into a length: by default the robot radius, i.e. the arc its rim sweeps.
-
-    Evaluation uses logs: ``log phi = log gamma - logaddexp(k log gamma, log beta) / k``, so no
-    power of gamma or product of betas overflows or underflows for any k >= 1. Outside the free
-    set phi is clipped to 1 and its gradient to 0.
+    [0, 1] and k does not depend on the unit of length); the terms are :func:`terms`' with
+    N = 1: ``beta_0 = 1 - |p~|^2``, ``beta_i = |p~ - c~_i|^2 - r~_i^2`` (radii inflated by the
+    robot), ``gamma = |p~ - g~|^2 + (L_theta / rho)^2 * 4 sin^2((theta - theta_goal) / 2)``.
+    ``L_theta`` (m) turns a heading error into a length: by default the robot radius, i.e. the
+    arc its rim sweeps. ``log phi`` is formed with :data:`PLATEAU` (the shipped runs' bits).
 
     Attributes:
         world: The sphere world.
@@ -122,8 +274,7 @@ class NavigationFunction(LogPhiEvaluations):
     def __post_init__(self) -> None:
         goal = self.world.check_pose(self.goal, "robot.goal")
         object.__setattr__(self, "goal", goal)
-        if not (math.isfinite(self.k) and self.k >= 1):
-            raise ScenarioError(f"navigation.k must be a finite number >= 1, got {self.k}")
+        _check_k(self.k)
         if self.heading_length is None:
             r = self.world.robot_radius
             object.__setattr__(self, "heading_length", r if r > 0 else self.world.free_radius / 4)
@@ -131,87 +282,31 @@ class NavigationFunction(LogPhiEvaluations):
             raise ScenarioError(
                 f"navigation.heading_length must be > 0 m, got {self.heading_length}"
             )
-
-    # -- internals ---------------------------------------------------------------------------
-
-    def _terms(self, q: np.ndarray) -> dict[str, np.ndarray]:
-        rho = self.world.free_radius
-        c0 = np.asarray(self.world.workspace.center, dtype=float)
-        p = (q[:, :2] - c0) / rho  # (n, 2)
-        g = (self.goal[:2] - c0) / rho
-        h2 = (self.heading_length / rho) ** 2
-        dth = q[:, 2] - self.goal[2]
-        dp = p - g
-        # 2 (1 - cos d) written as 4 sin^2(d/2): no cancellation for small d.
-        gamma = np.sum(dp**2, axis=1) + 4 * h2 * np.sin(dth / 2) ** 2
-        dgamma = np.concatenate([2 * dp, (2 * h2 * np.sin(dth))[:, None]], axis=1)  # d/d(p~, th)
-        # beta factors (n, m+1) and their gradients wrt p~ (n, m+1, 2)
-        cs = (self.world.centers - c0) / rho
-        rs = self.world.inflated_radii / rho
-        diff = p[:, None, :] - cs[None, :, :]
-        betas = np.concatenate(
-            [(1 - np.sum(p**2, axis=1))[:, None], np.sum(diff**2, axis=2) - rs**2], axis=1
-        )
-        dbetas = np.concatenate([-2 * p[:, None, :], 2 * diff], axis=1)
-        return {"gamma": gamma, "dgamma": dgamma, "betas": betas, "dbetas": dbetas}
+        object.__setattr__(self, "_frame", Frame.of(
+            self.world, goal[None], np.array([float(self.heading_length)])))
 
     def log_parts(self, q: np.ndarray, chunk: int = 8192
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``log gamma``, ``log beta`` and the free mask at poses ``(n, 3)``, in chunks.
 
         These do not depend on k: :func:`log_phi_from_parts` turns them into log phi for any k
-        (what :func:`choose_k` uses to try many k on one grid). Chunks of ``chunk`` poses keep
-        the ``(n, m)`` obstacle terms within ``chunk * m * 48`` bytes.
+        (what :func:`controllers.grid_check.choose_k` uses to try many k on one grid). Chunks
+        of ``chunk`` poses keep the ``(n, m)`` obstacle terms within ``chunk * m * 48`` bytes.
         """
-        parts = [self._log_parts(q[i : i + chunk]) for i in range(0, len(q), chunk)]
+        parts = [log_parts(self._frame, q[i : i + chunk, None])[:3]
+                 for i in range(0, len(q), chunk)]
         if not parts:
             return np.empty(0), np.empty(0), np.empty(0, dtype=bool)
         lg, lb, free = (np.concatenate(x) for x in zip(*parts, strict=True))
         return lg, lb, free
 
-    def _log_parts(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        t = self._terms(q)
-        free = np.all(t["betas"] > 0, axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            lg = np.log(t["gamma"])
-            lb = np.log(np.where(t["betas"] > 0, t["betas"], 1.0)).sum(axis=1)
-        return lg, lb, free
-
     def _evaluate(self, q: np.ndarray, want_grad: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        t = self._terms(q)
-        k = self.k
-        free = np.all(t["betas"] > 0, axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            lg = np.log(t["gamma"])  # -inf at the goal
-            lbi = np.log(np.where(t["betas"] > 0, t["betas"], 1.0))  # (n, m+1)
-            lb = lbi.sum(axis=1)
-            big_l = np.logaddexp(k * lg, lb)  # log(gamma^k + beta)
-        log_phi = log_phi_from_parts(lg, lb, free, k)
-        if not want_grad:
-            return log_phi, None
-        phi = np.exp(log_phi)
-        phi_over_gamma = np.exp(-big_l / k)
-        one_minus_s = np.exp(lb - big_l)  # beta / (gamma^k + beta)
-        # grad phi = (1-s) [phi/gamma grad gamma - phi grad(log beta) / k], and
-        # (1-s) grad(log beta) = sum_i (beta/beta_i) / (gamma^k + beta) grad beta_i.
-        w = np.exp(lb[:, None] - lbi - big_l[:, None])  # (n, m+1)
-        dbeta_term = np.einsum("ni,nij->nj", w, t["dbetas"])  # (n, 2)
-        grad = (one_minus_s * phi_over_gamma)[:, None] * t["dgamma"]
-        grad[:, :2] -= (phi / k)[:, None] * dbeta_term
-        grad[:, :2] /= self.world.free_radius  # d/dp = d/dp~ / rho
-        grad[~free] = 0.0
-        return log_phi, grad
+        log_phi, grad = evaluate(self._frame, q[:, None], self.k, want_grad, plateau=PLATEAU)
+        return log_phi, None if grad is None else grad[:, 0]
 
     def goal_hessian(self) -> np.ndarray:
-        """Diagonal of the Hessian of phi at the goal ``(3,)`` (1/m^2, 1/m^2, 1/rad^2).
-
-        Near the goal ``phi = gamma * beta_g^(-1/k) + O(|dq|^4)`` and gamma has no gradient there,
-        so the Hessian is ``beta_g^(-1/k) * diag(2/rho^2, 2/rho^2, 2 (L_theta/rho)^2)`` exactly.
-        """
-        t = self._terms(self.goal[None, :])
-        beta_g = float(np.prod(t["betas"][0]))
-        rho = self.world.free_radius
-        return 2 * beta_g ** (-1 / self.k) * np.array([1, 1, self.heading_length**2]) / rho**2
+        """Diagonal of the Hessian of phi at the goal ``(3,)`` (1/m^2, 1/m^2, 1/rad^2)."""
+        return goal_hessian(self._frame, self.k, self.goal[None])[0]
 
     def with_k(self, k: float) -> NavigationFunction:
         """The same function with another exponent."""
@@ -219,258 +314,70 @@ class NavigationFunction(LogPhiEvaluations):
 
 
 @dataclass(frozen=True)
-class KCheck:
-    """What the search for spurious local minima of phi found.
+class TeamNavigationFunction(LogPhiEvaluations):
+    """phi(Q) = gamma / (gamma^k + beta)^(1/k) on the stacked configuration of N robots.
+
+    One central function serves all robots (as MiCRoN's central controller): ``Q = (q_1, ...,
+    q_N)``, ``gamma = sum_i gamma_i``, ``beta = prod_i [beta_i0 prod_o beta_io] prod_{i<j}
+    beta_ij`` (:func:`terms`), every length divided by ``rho = R_0 - min_i r_i``.
+    docs/navigation.md ("Several robots") says why this form and not relation verification.
+    ``log phi`` is in its exact form everywhere (``plateau = inf``: ``-log1p(beta / gamma^k) /
+    k`` resolves ``1 - phi`` down to 1e-300 on the plateau far from the goal, which the
+    ``-log(1 - phi)`` shaping and :func:`controllers.team_check.check_k_multi` need). For N = 1
+    the terms and their order are :class:`NavigationFunction`'s; only the plateau differs.
 
     Attributes:
-        k: The exponent checked (the last one tried, for :func:`choose_k`).
-        ok: True when no local minimum but the goal was found.
-        n_samples: Free grid points evaluated.
-        spacing_m: Grid spacing (m).
-        n_candidates: Grid points lower than their 8 neighbours, the goal's cell excluded.
-        spurious_minima: Confirmed local minima ``(x, y)`` (m) other than the goal.
-        tried: Every k tried, in order (``(k,)`` for :func:`check_k`).
+        world: The shared world.
+        goals: Goal poses ``(N, 3)`` (m, m, rad), a free configuration.
+        k: Exponent, >= 1.
+        heading_lengths: ``L_i`` ``(N,)`` (m); ``None``: each robot's radius.
     """
 
+    world: MultiRobotWorld
+    goals: np.ndarray
     k: float
-    ok: bool
-    n_samples: int
-    spacing_m: float
-    n_candidates: int
-    spurious_minima: tuple[tuple[float, float], ...]
-    tried: tuple[float, ...] = field(default=())
+    heading_lengths: np.ndarray | None = None
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "goals", self.world.check_configuration(self.goals, "goal"))
+        _check_k(self.k)
+        n = self.world.n_robots
+        lengths = self.world.radius_array if self.heading_lengths is None else self.heading_lengths
+        arr = np.asarray(lengths, dtype=float).reshape(-1)
+        if arr.shape == (1,):
+            arr = np.repeat(arr, n)
+        if arr.shape != (n,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+            raise ScenarioError(
+                f"navigation.heading_length must be one length > 0 m or {n}, got {arr.tolist()}"
+            )
+        object.__setattr__(self, "heading_lengths", arr)
+        object.__setattr__(self, "_frame", Frame.of(self.world, self.goals, arr))
 
-@dataclass(frozen=True)
-class PlaneGrid:
-    """The free plane ``theta = theta_goal`` on a grid, with the k-free parts of log phi.
+    @property
+    def n_robots(self) -> int:
+        """Number of robots N."""
+        return self.world.n_robots
 
-    Attributes:
-        xs, ys: Grid coordinates (m), ``(resolution,)`` each.
-        spacing_m: Grid spacing (m).
-        free: Free grid points ``(resolution, resolution)``.
-        lg, lb: ``log gamma`` and ``log beta`` there (flattened, ``x`` major).
-        near_goal: Grid points within 1.5 cells of the goal.
-    """
+    def _evaluate(self, q: np.ndarray, want_grad: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        return evaluate(self._frame, q, self.k, want_grad, plateau=math.inf)
 
-    xs: np.ndarray
-    ys: np.ndarray
-    spacing_m: float
-    free: np.ndarray
-    lg: np.ndarray
-    lb: np.ndarray
-    near_goal: np.ndarray
+    def _batch(self, q: np.ndarray) -> tuple[np.ndarray, bool]:
+        arr = np.asarray(q, dtype=float)
+        shape = (self.n_robots, 3)
+        if arr.shape == shape:
+            return arr[None], True
+        if arr.ndim != 3 or arr.shape[1:] != shape:
+            raise ValueError(f"Q must have shape {shape} or (m, *{shape}), got {np.shape(q)}")
+        return arr, False
 
+    # -- public: log_value, value, gradient, log_value_and_gradient, value_and_gradient ------
+    # (LogPhiEvaluations), on configurations (N, 3) or (m, N, 3) (m, m, rad); the gradient has
+    # the shape of q: one [d/dx_i, d/dy_i, d/dtheta_i] block per robot (1/m, 1/m, 1/rad).
 
-def plane_grid(nav: NavigationFunction, resolution: int = 301) -> PlaneGrid:
-    """Sample the plane ``theta = theta_goal`` of the free workspace's bounding square.
+    def goal_hessian(self) -> np.ndarray:
+        """Diagonal of the Hessian of phi at the goal, one row per robot ``(N, 3)``."""
+        return goal_hessian(self._frame, self.k, self.goals)
 
-    One evaluation of every obstacle term per grid point, ``resolution^2 (m + 1)`` terms for m
-    obstacles (in chunks, so memory stays bounded); every k is then ``resolution^2`` operations.
-    """
-    world = nav.world
-    c0 = np.asarray(world.workspace.center, dtype=float)
-    rho = world.free_radius
-    xs = np.linspace(c0[0] - rho, c0[0] + rho, resolution)
-    ys = np.linspace(c0[1] - rho, c0[1] + rho, resolution)
-    gx, gy = np.meshgrid(xs, ys, indexing="ij")
-    q = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, nav.goal[2])], axis=1)
-    lg, lb, free = nav.log_parts(q)
-    h = float(xs[1] - xs[0])
-    near = np.hypot(gx - nav.goal[0], gy - nav.goal[1]) <= 1.5 * h
-    return PlaneGrid(xs, ys, h, free.reshape(gx.shape), lg, lb, near)
-
-
-def ratio_terms(nav: NavigationFunction, p: np.ndarray
-                ) -> tuple[float, np.ndarray, np.ndarray, float, float]:
-    """``L = k log gamma - log beta`` in the plane ``theta = theta_goal``, with its derivatives.
-
-    ``phi^k = gamma^k / (gamma^k + beta) = r / (1 + r)`` with ``r = gamma^k / beta`` is an
-    increasing function of ``L = log r``, exactly: phi and L have the same critical points, the
-    same minima and the same order of values in the free set (away from the goal, where L is
-    -inf). Unlike phi, L has no plateau: its gradient ``k grad(log gamma) - sum_i grad(log
-    beta_i)`` is a sum of terms of size ``k / |p - g|`` and ``1 / distance to obstacle i``, which
-    neither underflows nor rounds to 0 where phi rounds to 1.
-
-    Args:
-        nav: The function (its k is used).
-        p: Position ``(2,)`` (m), free.
-
-    Returns:
-        ``(L, grad L, Hessian of L, gradient scale, Hessian scale)``, in the normalised
-        coordinates ``p~ = (p - c_0) / rho``. The scales are the sums of the absolute sizes of
-        the terms: rounding leaves ``|grad L|`` at about ``eps`` times the first and the
-        Hessian's eigenvalues within ``eps`` times the second.
-    """
-    world = nav.world
-    rho = world.free_radius
-    c0 = np.asarray(world.workspace.center, dtype=float)
-    x = (np.asarray(p, float) - c0) / rho
-    dg = x - (nav.goal[:2] - c0) / rho
-    gamma = float(dg @ dg)
-    eye = np.eye(2)
-    grad = nav.k * 2 * dg / gamma
-    hess = nav.k * (2 * eye / gamma - 4 * np.outer(dg, dg) / gamma**2)
-    gscale = float(np.abs(grad).sum())
-    hscale = float(np.abs(hess).sum())
-    cs = (world.centers - c0) / rho
-    rs = world.inflated_radii / rho
-    diffs = np.concatenate([x[None], x - cs])  # boundary, then obstacles
-    signs = np.concatenate([[-1.0], np.ones(len(cs))])
-    betas = signs * np.sum(diffs**2, axis=1) + np.concatenate([[1.0], -(rs**2)])
-    value = nav.k * math.log(gamma) - float(np.sum(np.log(betas)))
-    gb = 2 * signs[:, None] * diffs  # grad beta_i, (m + 1, 2)
-    gi = gb / betas[:, None]
-    hi = (2 * signs / betas)[:, None, None] * eye - gi[:, :, None] * gi[:, None, :]
-    grad = grad - gi.sum(axis=0)  # minus the gradients and Hessians of log beta_i
-    hess = hess - hi.sum(axis=0)
-    gscale += float(np.abs(gi).sum())
-    hscale += float(np.abs(hi).sum())
-    return value, grad, hess, gscale, hscale
-
-
-CRITICAL_RTOL = 1e-9
-"""A point is critical when ``|grad L|`` is below this times the gradient scale of
-:func:`ratio_terms` (rounding alone leaves about 1e-16 times it; Newton's method, quadratic near a
-nondegenerate critical point, gets there in a few steps from 1e-9)."""
-
-
-def grid_candidates(nav: NavigationFunction, g: PlaneGrid) -> np.ndarray:
-    """Grid points ``(c, 2)`` (indices into ``g.xs``, ``g.ys``) below their 8 neighbours in L.
-
-    The goal's cell excluded; these are what :func:`check_k` descends from.
-    """
-    n = len(g.xs)
-    with np.errstate(invalid="ignore"):
-        lv = np.where(g.free.ravel(), nav.k * g.lg - g.lb, np.inf).reshape(g.free.shape)
-    padded = np.pad(lv, 1, constant_values=np.inf)
-    is_min = g.free.copy()
-    for dx in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            if dx or dy:
-                nb = padded[1 + dx : 1 + dx + n, 1 + dy : 1 + dy + n]
-                is_min &= lv < nb
-    return np.argwhere(is_min & ~g.near_goal)
-
-
-def descend_ratio(nav: NavigationFunction, p0: np.ndarray, *, max_steps: int = 500
-                  ) -> tuple[np.ndarray, str]:
-    """Descend L (:func:`ratio_terms`) from ``p0`` to a critical point or the goal.
-
-    Damped Newton where the Hessian is positive definite, steepest descent elsewhere; each step
-    at most 5 % of rho and halved until L decreases and the point stays free (L is +inf on the
-    boundary of the free set, so the descent never leaves it).
-
-    Returns:
-        The end point (m) and why it stopped: ``"goal"`` (within 1e-6 rho of it), ``"minimum"``
-        (critical, Hessian positive definite beyond rounding), ``"saddle"`` (critical, not) or
-        ``"stalled"`` (no decrease found, or ``max_steps`` used).
-    """
-    world = nav.world
-    rho = world.free_radius
-    c0 = np.asarray(world.workspace.center, dtype=float)
-    goal = (nav.goal[:2] - c0) / rho
-    x = (np.asarray(p0, float) - c0) / rho
-
-    def at(z: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, float, float]:
-        return ratio_terms(nav, c0 + rho * z)
-
-    value, grad, hess, gscale, hscale = at(x)
-    for _ in range(max_steps):
-        if np.linalg.norm(x - goal) <= 1e-6:
-            return c0 + rho * x, "goal"
-        if np.linalg.norm(grad) <= CRITICAL_RTOL * gscale:
-            low = float(np.linalg.eigvalsh(hess)[0])
-            kind = "minimum" if low > 1e-9 * hscale else "saddle"
-            return c0 + rho * x, kind
-        eig = np.linalg.eigvalsh(hess)
-        d = -np.linalg.solve(hess, grad) if eig[0] > 0 else -grad / np.linalg.norm(grad) * 0.05
-        if np.linalg.norm(d) > 0.05:
-            d *= 0.05 / np.linalg.norm(d)
-        for _ in range(60):
-            trial = x + d
-            if bool(world.is_free(c0 + rho * trial)):
-                tv = at(trial)
-                if tv[0] < value or np.linalg.norm(tv[1]) < np.linalg.norm(grad) * 0.5 \
-                        and tv[0] <= value + 1e-12 * abs(value):
-                    break
-            d *= 0.5
-        else:
-            return c0 + rho * x, "stalled"
-        x = trial
-        value, grad, hess, gscale, hscale = tv
-    return c0 + rho * x, "stalled"
-
-
-def check_k(nav: NavigationFunction, *, resolution: int = 301,
-            grid: PlaneGrid | None = None) -> KCheck:
-    """Look for local minima of phi other than the goal on a dense grid of free space.
-
-    Every critical point has ``sin(theta - theta_goal) = 0`` because phi increases with gamma and
-    gamma with ``1 - cos``; at ``theta_goal + pi`` phi is at a maximum in theta, so no minimum is
-    there. Local minima can thus only lie in the plane ``theta = theta_goal``, which is sampled on
-    a ``resolution x resolution`` grid. The grid is compared in ``L = k log gamma - log beta``
-    (an increasing function of phi, :func:`ratio_terms`, with no plateau where phi rounds to 1).
-    A grid point below its 8 neighbours (the goal's cell excluded) is a candidate; L is descended
-    from it (:func:`descend_ratio`), and it counts as spurious only if the descent ends at a
-    critical point whose Hessian is positive definite, more than two grid cells from the goal.
-
-    Cost: one evaluation of the ``m + 1`` factors of beta at ``resolution^2`` points (shared by
-    every k when ``grid`` is given, see :func:`plane_grid`), then a descent per candidate
-    (``O(m)`` per step, a few to tens of steps).
-
-    Args:
-        nav: The navigation function to check.
-        resolution: Grid points per side over the free workspace's bounding square.
-        grid: A :func:`plane_grid` of ``nav``'s world and goal to reuse (any k).
-
-    Returns:
-        The finding as a :class:`KCheck`.
-    """
-    g = grid if grid is not None else plane_grid(nav, resolution)
-    xs, ys, h, free = g.xs, g.ys, g.spacing_m, g.free
-    cand = grid_candidates(nav, g)
-    spurious: list[tuple[float, float]] = []
-    for i, j in cand:
-        p, why = descend_ratio(nav, np.array([xs[i], ys[j]]))
-        if why == "minimum" and np.hypot(*(p - nav.goal[:2])) > 2 * h:
-            # Two grid candidates in one basin descend to the same minimum: keep it once.
-            if all(np.hypot(p[0] - a, p[1] - b) > h for a, b in spurious):
-                spurious.append((float(p[0]), float(p[1])))
-    return KCheck(
-        k=float(nav.k),
-        ok=not spurious,
-        n_samples=int(free.sum()),
-        spacing_m=h,
-        n_candidates=len(cand),
-        spurious_minima=tuple(spurious),
-        tried=(float(nav.k),),
-    )
-
-
-def choose_k(
-    nav: NavigationFunction, *, k_max: float = 50.0, step: float = 1.0, resolution: int = 301
-) -> tuple[NavigationFunction, KCheck]:
-    """Validate ``nav.k`` and raise it by ``step`` until :func:`check_k` passes.
-
-    The grid is sampled once (:func:`plane_grid`) and every k is checked on it.
-
-    Returns:
-        The navigation function with the first passing k, and the check (``tried`` lists every k).
-
-    Raises:
-        ScenarioError: No k up to ``k_max`` passes.
-    """
-    tried: list[float] = []
-    k = float(nav.k)
-    grid = plane_grid(nav, resolution)
-    while k <= k_max:
-        result = check_k(nav.with_k(k), grid=grid)
-        tried.append(k)
-        if result.ok:
-            return nav.with_k(k), KCheck(**{**result.__dict__, "tried": tuple(tried)})
-        k += step
-    raise ScenarioError(
-        f"navigation.k: no k in [{nav.k}, {k_max}] removes the spurious local minima "
-        f"(last found at {list(result.spurious_minima)}); enlarge the gaps between obstacles"
-    )
+    def with_k(self, k: float) -> TeamNavigationFunction:
+        """The same function with another exponent."""
+        return TeamNavigationFunction(self.world, self.goals, k, self.heading_lengths)

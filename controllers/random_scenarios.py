@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from controllers.multi_world import MultiRobotWorld
+from controllers.team_world import MultiRobotWorld
 from controllers.world import random_world
 
 

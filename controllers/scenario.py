@@ -14,9 +14,7 @@ from controllers.errors import ScenarioError
 from controllers.kinematic import step_count
 from controllers.laws import Argmax, FavouredController, Saturation, Shaping, WholeSpaceController
 from controllers.line_search import LineSearch
-from controllers.multi import MultiNavigationFunction
 from controllers.multi_laws import MultiFavouredController, MultiWholeSpaceController
-from controllers.multi_world import MultiRobotWorld
 from controllers.navcheck import (
     AUTO,
     NavigationCheck,
@@ -25,7 +23,7 @@ from controllers.navcheck import (
     resolve_k,
     start_requests,
 )
-from controllers.navigation import NavigationFunction
+from controllers.navigation import NavigationFunction, TeamNavigationFunction
 from controllers.scenario_settings import (
     CONTROLLERS,
     DEFAULTS,
@@ -39,6 +37,7 @@ from controllers.scenario_settings import (
     SimulationSettings,
 )
 from controllers.step_bound import StepBound
+from controllers.team_world import MultiRobotWorld
 from controllers.toml_tables import (
     number,
     only_keys,
@@ -181,24 +180,24 @@ class MultiScenario:
         """Number of robots N."""
         return self.world.n_robots
 
-    def navigation_function(self) -> MultiNavigationFunction:
+    def navigation_function(self) -> TeamNavigationFunction:
         """The multi-robot navigation function for these goals (as :class:`Scenario`'s)."""
         if self.navigation.k == AUTO:
             return self.checked_navigation()[0]
         return self.with_k(float(self.navigation.k))
 
-    def with_k(self, k: float) -> MultiNavigationFunction:
+    def with_k(self, k: float) -> TeamNavigationFunction:
         """The multi-robot function for these goals with exponent ``k``."""
-        return MultiNavigationFunction(self.world, self.goals, k, self.navigation.heading_length)
+        return TeamNavigationFunction(self.world, self.goals, k, self.navigation.heading_length)
 
-    def checked_navigation(self) -> tuple[MultiNavigationFunction, NavigationCheck]:
+    def checked_navigation(self) -> tuple[TeamNavigationFunction, NavigationCheck]:
         """The function a run uses and its verdict (``check_k_multi`` with the run's start)."""
         return _checked(self, self.starts, lambda nav: {
             kind: (lambda kind=kind: self.make_multi_controller(kind, nav))
             for kind in CONTROLLERS})
 
     def make_multi_controller(
-        self, kind: str, nav: MultiNavigationFunction | None = None
+        self, kind: str, nav: TeamNavigationFunction | None = None
     ) -> MultiFavouredController | MultiWholeSpaceController:
         """The central law ``"favoured"`` or ``"whole-space"`` with the configured limits.
 
@@ -464,7 +463,7 @@ def _check_settings(scen: Scenario | MultiScenario, free_radius: float) -> None:
 def _bound_terms(scen: Scenario | MultiScenario) -> tuple[float, Any, Any, float]:
     """What k's bound depends on: rho, the heading lengths, u_max and the control period."""
     nav = scen.with_k(1.0)
-    lengths = nav.heading_lengths if isinstance(nav, MultiNavigationFunction) else \
+    lengths = nav.heading_lengths if isinstance(nav, TeamNavigationFunction) else \
         [nav.heading_length]
     return scen.world.free_radius, lengths, scen.controller.u_max, scen.controller.dt
 

@@ -13,13 +13,13 @@ from controllers import (
     FavouredController,
     FunctionError,
     MultiFavouredController,
-    MultiNavigationFunction,
     MultiRobotWorld,
     MultiWholeSpaceController,
     NavigationFunction,
     PaperError,
     ScenarioError,
     SphereWorld,
+    TeamNavigationFunction,
     check_k_multi,
     choose_k_multi,
     random_world,
@@ -89,7 +89,7 @@ def fd_gradient(nav, q, h):
 def test_gradient_matches_central_differences(seed, n, k):
     rng = np.random.default_rng(seed)
     world, _, goal = random_team(rng, n, n_obstacles=1)
-    nav = MultiNavigationFunction(world, goal, k)
+    nav = TeamNavigationFunction(world, goal, k)
     q = poses(world, rng, 40, margin=5e-4)
     g = nav.gradient(q)
     # h = 1e-6 m and rad: 2h is 250x below the smallest gap kept (0.5 mm), so every stencil stays
@@ -135,7 +135,7 @@ def test_single_robot_is_the_navigation_function():
         q = np.c_[base.sample_free(rng, 300), rng.uniform(-10, 10, 300)]
         for k in (1.0, 4.0, 12.0):
             nav = NavigationFunction(base, goal, k)
-            multi = MultiNavigationFunction(
+            multi = TeamNavigationFunction(
                 MultiRobotWorld(base.workspace, base.obstacles, (0.008,)), goal[None], k
             )
             phi, grad = nav.value_and_gradient(q)
@@ -154,10 +154,36 @@ def test_single_robot_is_the_navigation_function():
             np.testing.assert_allclose(multi.goal_hessian()[0], nav.goal_hessian(), rtol=1e-14)
 
 
+def test_team_of_one_is_the_one_robot_kernel_bit_for_bit():
+    """One kernel: a team of one robot evaluates the one robot's terms exactly.
+
+    The two views differ only in the plateau of ``log_phi_from_parts`` (the one robot keeps
+    PLATEAU for the shipped runs' bits, the team the exact form); with the one robot's plateau
+    the team's frame gives the one robot's log phi, gradient and goal Hessian bit for bit.
+    """
+    from controllers.navigation import PLATEAU, evaluate
+
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        base = random_world(rng, robot_radius=0.008)
+        goal = np.r_[base.sample_free(rng, 1, margin=1e-3)[0], rng.uniform(-3, 3)]
+        q = np.c_[base.sample_free(rng, 200), rng.uniform(-10, 10, 200)]
+        q = np.concatenate([q, [[0.0, 0.0, 0.0], [0.07, 0.0, 0.0]]])  # and two outside
+        for k in (1.0, 4.0, 12.0):
+            nav = NavigationFunction(base, goal, k)
+            team = TeamNavigationFunction(
+                MultiRobotWorld(base.workspace, base.obstacles, (0.008,)), goal[None], k)
+            log_phi, grad = nav.log_value_and_gradient(q)
+            t_log, t_grad = evaluate(team._frame, q[:, None], k, True, plateau=PLATEAU)
+            np.testing.assert_array_equal(t_log, log_phi)
+            np.testing.assert_array_equal(t_grad[:, 0], grad)
+            np.testing.assert_array_equal(team.goal_hessian()[0], nav.goal_hessian())
+
+
 def test_phi_is_one_where_robots_touch_and_labels_do_not_matter():
     rng = np.random.default_rng(3)
     world, _, goal = random_team(rng, 3)
-    nav = MultiNavigationFunction(world, goal, 4.0)
+    nav = TeamNavigationFunction(world, goal, 4.0)
     q = poses(world, rng, 50, margin=1e-3)
     # Put robot 1 on (and 1 um beyond) the contact circle of robot 0: a pair factor <= 0.
     ang = rng.uniform(0, 2 * np.pi, 50)
@@ -179,7 +205,7 @@ def test_phi_is_one_where_robots_touch_and_labels_do_not_matter():
     # the factors multiply in another order: a few eps relative.
     perm = np.array([2, 0, 1])
     other = MultiRobotWorld(world.workspace, world.obstacles, tuple(np.array(world.radii)[perm]))
-    pnav = MultiNavigationFunction(other, goal[perm], 4.0)
+    pnav = TeamNavigationFunction(other, goal[perm], 4.0)
     pphi, pgrad = pnav.value_and_gradient(q[:, perm])
     np.testing.assert_allclose(pphi, phi, rtol=1e-13)
     scale = np.linalg.norm(grad.reshape(50, -1), axis=1)[:, None, None]
@@ -189,7 +215,7 @@ def test_phi_is_one_where_robots_touch_and_labels_do_not_matter():
 def test_goal_hessian_matches_second_differences():
     rng = np.random.default_rng(8)
     world, _, goal = random_team(rng, 3)
-    nav = MultiNavigationFunction(world, goal, 5.0)
+    nav = TeamNavigationFunction(world, goal, 5.0)
     hess = nav.goal_hessian()
     # phi = gamma beta_g^(-1/k) + O(|dq|^3) at the goal (grad gamma = 0 there), so the second
     # difference (phi(g + h) + phi(g - h) - 2 phi(g)) / h^2 = H_ii + O(h): h = 1e-5 of rho leaves
@@ -223,7 +249,7 @@ def assert_local_minimum(nav, config):
 
 def test_check_k_finds_the_robots_blocking_each_other_at_small_k():
     world, _, goal = swap_world()
-    nav = MultiNavigationFunction(world, goal, 2.0)
+    nav = TeamNavigationFunction(world, goal, 2.0)
     found = check_k_multi(nav)
     # No obstacles: these minima come from the pair factors alone (robots blocking each other).
     assert not found.ok and found.spurious_minima
@@ -259,7 +285,7 @@ def admissible_error(rng, u_max):
 def test_central_law_is_proposition_1_for_each_robot(seed, shaping):
     rng = np.random.default_rng(seed)
     world, _, goal = random_team(rng, 3)
-    nav = MultiNavigationFunction(world, goal, float(rng.uniform(1, 8)))
+    nav = TeamNavigationFunction(world, goal, float(rng.uniform(1, 8)))
     u_max = 10 ** rng.uniform([-3, -3, -1], [-1, -1, 0.5], (3, 3))  # one row per robot
     a = 10 ** rng.uniform(-2, 1, 3)
     ctrl = MultiFavouredController(nav, u_max, a, shaping=shaping)
@@ -304,7 +330,7 @@ def test_central_law_for_one_robot_is_the_favoured_controller():
     q = np.c_[base.sample_free(rng, 200), rng.uniform(-10, 10, 200)]
     prev = rng.integers(-1, 3, 200)
     single = NavigationFunction(base, goal, 4.0)
-    multi = MultiNavigationFunction(MultiRobotWorld(base.workspace, base.obstacles, (0.008,)),
+    multi = TeamNavigationFunction(MultiRobotWorld(base.workspace, base.obstacles, (0.008,)),
                                     goal[None], 4.0)
     for shaping in ("none", "log"):
         for argmax in ("rate", "paper"):
@@ -319,7 +345,7 @@ def test_central_law_for_one_robot_is_the_favoured_controller():
 
 def test_hysteresis_and_whole_space_act_per_robot():
     world, start, goal = swap_world()
-    nav = MultiNavigationFunction(world, goal, 3.0)
+    nav = TeamNavigationFunction(world, goal, 3.0)
     rng = np.random.default_rng(1)
     q = poses(world, rng, 200, margin=0.0)
     u_max = np.array([[0.01, 0.01, 0.5], [0.004, 0.01, 0.2], [0.01, 0.002, 1.0]])
@@ -376,7 +402,7 @@ def time_bound(ctrl, tol):
 def test_random_worlds_all_robots_arrive_without_collision(seed, n):
     rng = np.random.default_rng(seed)
     world, start, goal = random_team(rng, n, n_obstacles=int(rng.integers(0, 3)))
-    nav, found = choose_k_multi(MultiNavigationFunction(world, goal, 2.0), starts=start[None])
+    nav, found = choose_k_multi(TeamNavigationFunction(world, goal, 2.0), starts=start[None])
     assert found.ok
     ctrl = MultiFavouredController(nav, U_MAX, 1.0, shaping="log")
     t_end = time_bound(ctrl, REACH_DISTANCE)
@@ -390,7 +416,7 @@ def test_random_worlds_all_robots_arrive_without_collision(seed, n):
 
 def test_same_seed_same_bits_and_result_layout():
     world, start, goal = swap_world()
-    nav = MultiNavigationFunction(world, goal, 3.0)
+    nav = TeamNavigationFunction(world, goal, 3.0)
     ctrl = MultiFavouredController(nav, U_MAX, 1.0, shaping="log", hysteresis=1.2)
     err = PaperError(U_MAX, floor=0.01)
     kw = {"q0": start, "t_end": 1.0}
@@ -430,7 +456,7 @@ def test_robots_meeting_is_a_collision_and_stops_the_run():
     world = MultiRobotWorld(Disc((0.0, 0.0), 0.06), (), (0.01, 0.008, 0.01))
     start = np.array([[-0.02, 0.0, 0.0], [0.02, 0.0, 0.0], [0.0, 0.035, 0.0]])
     goal = np.array([[0.02, 0.0, 0.0], [-0.02, 0.0, 0.0], [0.0, -0.035, 0.0]])
-    nav = MultiNavigationFunction(world, goal, 3.0)
+    nav = TeamNavigationFunction(world, goal, 3.0)
     # A deterministic error of +1 mm/s along x on every robot: the pair closes at 20 mm/s and
     # touches when the 40 mm gap has shrunk to r_0 + r_1 = 18 mm, after 1.1 s.
     drift = FunctionError(lambda u: np.tile([0.001, 0.0, 0.0], (len(u), 1)))
@@ -445,7 +471,7 @@ def test_robots_meeting_is_a_collision_and_stops_the_run():
 
 def test_symmetric_swap_stalls_at_a_saddle_and_the_paper_error_frees_it():
     world, start, goal = swap_world()
-    nav = MultiNavigationFunction(world, goal, 3.0)
+    nav = TeamNavigationFunction(world, goal, 3.0)
     ctrl = MultiFavouredController(nav, U_MAX, 1.0, shaping="log")
     # No error: the law keeps the mirror symmetry exactly (robot 0 only ever moves along its
     # body y, robots 1 and 2 mirror each other) and the run settles at a symmetric critical
@@ -481,7 +507,7 @@ GOOD = np.array([[-0.03, -0.02, 0.0], [0.03, -0.02, 0.0]])
 
 
 def make_nav(goals=GOOD, radii=(0.008, 0.008), obstacles=OBS, k=3.0):
-    return MultiNavigationFunction(MultiRobotWorld(WS, obstacles, radii), goals, k)
+    return TeamNavigationFunction(MultiRobotWorld(WS, obstacles, radii), goals, k)
 
 
 def run_from(starts):

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from controllers import K_LADDER, scenario_from_dict
+from controllers.grid_check import check_k, descend_ratio, ratio_terms
 from controllers.laws import FavouredController, Shaping
 from controllers.navcheck import SLOW_REQUEST
-from controllers.navigation import check_k, descend_ratio, ratio_terms
 from controllers.random_scenarios import random_scenario
 from stickslip_mj.cli import main
 
