@@ -27,11 +27,11 @@ import numpy as np
 
 from controllers import (
     Disc,
-    MultiFavouredController,
+    FavouredController,
     MultiRobotWorld,
-    MultiWholeSpaceController,
     PaperError,
     TeamNavigationFunction,
+    WholeSpaceController,
     check_k_multi,
     simulate_multi,
 )
@@ -89,9 +89,9 @@ def swap_table() -> None:
     for name, h in laws:
         for shaping in ("none", "log"):
             if name == "favoured":
-                ctrl = MultiFavouredController(nav, u_max, 1.0, shaping=shaping, hysteresis=h)
+                ctrl = FavouredController(nav, u_max, 1.0, shaping=shaping, hysteresis=h)
             else:
-                ctrl = MultiWholeSpaceController(nav, u_max, 1.0, shaping=shaping)
+                ctrl = WholeSpaceController(nav, u_max, 1.0, shaping=shaping)
             for label, err, seeds in (("none", None, (0,)),
                                       ("paper", PaperError(u_max, floor=0.01), range(5))):
                 arrive, gaps, switch, final = [], [], [], []

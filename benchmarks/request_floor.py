@@ -17,8 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from controllers import load_scenario, scenario_from_dict
-from controllers.laws import FavouredController, Shaping
+from controllers.central import FavouredController
 from controllers.random_scenarios import random_scenario
+from controllers.shaping import Shaping
 
 ROOT = Path(__file__).resolve().parents[1]
 KS = (1, 2, 4, 8, 16, 32, 50)

@@ -37,7 +37,7 @@ import numpy as np
 from mujoco import rollout
 from overhead import REPEATS, best  # the best of REPEATS runs (benchmarks/overhead.py)
 
-from controllers import Disc, MultiRobotWorld, MultiWholeSpaceController, TeamNavigationFunction
+from controllers import Disc, MultiRobotWorld, TeamNavigationFunction, WholeSpaceController
 from stickslip_mj.closed_loop.loop import LoopSettings
 from stickslip_mj.closed_loop.team import run_team
 from stickslip_mj.maps.calibration import InverseMap
@@ -190,7 +190,7 @@ def main() -> None:
         built = build_team_model(["as-built"] * n, world.worlds[0])
         m = built.model
         nav = TeamNavigationFunction(world, goals, k=3.0, heading_lengths=(RADIUS,) * n)
-        law = MultiWholeSpaceController(nav, np.array([0.02, 0.02, 1.0]), a=1.0)
+        law = WholeSpaceController(nav, np.array([0.02, 0.02, 1.0]), a=1.0)
         imap = InverseMap.for_model(built.robot_view(0))
         settings = LoopSettings(t_end=SIM_TIME)
         controls: list = []

@@ -1,5 +1,6 @@
 """Navigation functions and favoured-direction controllers (no MuJoCo here)."""
 
+from controllers.central import FavouredController, WholeSpaceController
 from controllers.directions import (
     HalfDirections,
     axes,
@@ -22,12 +23,8 @@ from controllers.laws import (
     Command,
     Controller,
     DirectionTable,
-    FavouredController,
     Saturation,
-    Shaping,
-    WholeSpaceController,
     a_for_period,
-    body_gradient,
     direction_table,
     favoured_law,
     half_direction_law,
@@ -35,12 +32,6 @@ from controllers.laws import (
     whole_space_law,
 )
 from controllers.multi_kinematic import MultiKinematicResult, RobotTrack, simulate_multi
-from controllers.multi_laws import (
-    MultiController,
-    MultiFavouredController,
-    MultiWholeSpaceController,
-    multi_a_for_period,
-)
 from controllers.navcheck import AUTO, K_LADDER, NavigationCheck
 from controllers.navigation import NavigationFunction, TeamNavigationFunction
 from controllers.scenario import (
@@ -59,6 +50,7 @@ from controllers.scenario import (
     scenario_from_dict,
 )
 from controllers.se2 import se2_step, wrap_angle
+from controllers.shaping import Shaping, body_gradient
 from controllers.team_check import MultiKCheck, check_k_multi, choose_k_multi
 from controllers.team_world import MultiRobotWorld, robot_pairs
 from controllers.transformation import TransformationNavigation
@@ -92,15 +84,13 @@ __all__ = [
     "HalfDirections",
     "KCheck",
     "KinematicResult",
-    "MultiController",
-    "MultiFavouredController",
     "MultiKCheck",
     "MultiKinematicResult",
     "TeamNavigationFunction",
     "TransformationNavigation",
     "MultiRobotWorld",
     "MultiScenario",
-    "MultiWholeSpaceController",
+    "WholeSpaceController",
     "NavigationFunction",
     "NavigationCheck",
     "AUTO",
@@ -117,7 +107,6 @@ __all__ = [
     "RobotTrack",
     "SphereWorld",
     "Spread",
-    "WholeSpaceController",
     "a_for_period",
     "as_error_model",
     "axes",
@@ -135,7 +124,6 @@ __all__ = [
     "load_multi_scenario",
     "load_scenario",
     "mixing",
-    "multi_a_for_period",
     "multi_scenario_from_dict",
     "random_world",
     "read_toml",

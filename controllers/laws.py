@@ -3,18 +3,15 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import StrEnum
 from typing import Protocol
 
 import numpy as np
 
-from controllers.directions import HalfDirections, axes, half_directions
+from controllers.directions import HalfDirections, axes
 from controllers.errors import ScenarioError
-from controllers.line_search import LineSearch
-from controllers.navigation import NavigationFunction
-from controllers.shaping import Shaping, body_gradient, body_gradient_and_log_phi
-from controllers.step_bound import StepBound
+from controllers.navigation import NavigationFunction, TeamNavigationFunction
 
 
 class Controller(Protocol):
@@ -80,40 +77,74 @@ class Saturation(StrEnum):
     """The hard clip for both; the favoured law's speed is ``u_max min(1, |p_k| / a)``."""
 
 
-def _check_limits(u_max: object, a: float) -> np.ndarray:
-    arr = np.asarray(u_max, dtype=float).reshape(-1)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise ScenarioError(f"controller.u_max must be 3 positive numbers, got {arr.tolist()}")
-    if not (math.isfinite(a) and a > 0):
-        raise ScenarioError(f"controller.a must be > 0 (1/m), got {a}")
-    return arr
-
-
-def _axis_scale(nav: NavigationFunction, argmax: Argmax) -> np.ndarray:
-    if argmax is Argmax.PAPER:
-        return np.ones(3)
-    return np.array([1.0, 1.0, nav.heading_length])
-
-
 def a_for_period(
-    nav: NavigationFunction,
+    nav: NavigationFunction | TeamNavigationFunction,
     u_max: np.ndarray,
     dt: float,
     *,
     target: float = 1.0,
     argmax: Argmax | str = Argmax.RATE,
-) -> float:
+) -> float | np.ndarray:
     """The smallest ``a`` (1/m) for which the sampled law does not overshoot at the goal.
 
     Near the goal both laws are linear, ``u_i = -(u_i^max / a_i) H_ii dq_i`` with ``H`` the
-    Hessian of phi there (:meth:`NavigationFunction.goal_hessian`), so each axis decays at rate
-    ``lambda_i = u_i^max H_ii / a_i``. Held over a period ``dt`` the error is multiplied by
+    Hessian of phi there (``nav.goal_hessian()``, diagonal per robot), so each axis decays at
+    rate ``lambda_i = u_i^max H_ii / a_i``. Held over a period ``dt`` the error is multiplied by
     ``1 - lambda_i dt`` per step: stable if ``lambda_i dt < 2``, monotone if ``<= 1``. This returns
-    the ``a`` giving ``max_i lambda_i dt = target``.
+    the ``a`` giving ``max_i lambda_i dt = target``: a float for one robot, one per robot
+    ``(N,)`` for a team (``u_max`` ``(3,)`` or ``(N, 3)``).
     """
-    scale = _axis_scale(nav, Argmax(argmax))
-    rates = np.asarray(u_max, dtype=float) * nav.goal_hessian() / scale  # lambda_i * a
-    return float(rates.max() * dt / target)
+    team = isinstance(nav, TeamNavigationFunction)
+    limits = per_robot_limits(u_max, nav.n_robots) if team else np.asarray(u_max, dtype=float)
+    scale = axis_scales(nav, Argmax(argmax))
+    rates = limits * nav.goal_hessian() / (scale if team else scale[0])  # lambda * a
+    return rates.max(axis=1) * dt / target if team else float(rates.max() * dt / target)
+
+
+def axis_scales(nav: NavigationFunction | TeamNavigationFunction, argmax: Argmax) -> np.ndarray:
+    """``(N, 3)``: ``[1, 1, L_i]`` for the rate rule (a in 1/m on every axis), ones for paper."""
+    lengths = nav.heading_lengths if isinstance(nav, TeamNavigationFunction) else \
+        np.array([nav.heading_length])
+    ones = np.ones(len(lengths))
+    return np.stack([ones, ones, ones if argmax is Argmax.PAPER else lengths], axis=1)
+
+
+def per_robot_limits(u_max: object, n: int) -> np.ndarray:
+    """Drive limits ``(3,)`` for all or ``(n, 3)`` per robot, checked, as ``(n, 3)``.
+
+    Raises:
+        ScenarioError: A wrong shape, or a limit that is not a finite number > 0 (one line).
+    """
+    arr = np.asarray(u_max, dtype=float)
+    if n == 1:
+        arr = arr.reshape(-1)
+        if arr.shape != (3,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+            raise ScenarioError(f"controller.u_max must be 3 positive numbers, got {arr.tolist()}")
+        return arr[None]
+    if arr.shape not in ((3,), (n, 3)):
+        raise ScenarioError(
+            f"controller.u_max must be 3 positive numbers or one such triple per robot ({n}), "
+            f"got shape {list(arr.shape)}"
+        )
+    arr = np.array(np.broadcast_to(arr, (n, 3)))
+    for i, row in enumerate(arr):
+        if not np.all(np.isfinite(row)) or np.any(row <= 0):
+            raise ScenarioError(f"robots[{i}].u_max must be 3 positive numbers, got {row.tolist()}")
+    return arr
+
+
+def per_robot_scalar(value: object, n: int, what: str, unit: str, *, low: float) -> np.ndarray:
+    """One number for all or ``(n,)`` per robot, each finite and > ``low``, as ``(n,)``."""
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.shape == (1,):
+        arr = np.repeat(arr, n)
+    if arr.shape != (n,):
+        raise ScenarioError(f"controller.{what} must be one number or {n}, got {arr.tolist()}")
+    for i, v in enumerate(arr):
+        if not (math.isfinite(v) and v > low):
+            where = "controller" if n == 1 else f"robots[{i}]"
+            raise ScenarioError(f"{where}.{what} must be > {low:g}{unit}, got {v}")
+    return arr
 
 
 def check_hysteresis(hysteresis: float) -> float:
@@ -296,177 +327,3 @@ def whole_space_law(g: np.ndarray, gain: np.ndarray, u_max: np.ndarray, *,
     over = np.max(np.abs(u) / u_max, axis=1)  # > 1 where a limit is exceeded
     u /= np.maximum(1.0, over)[:, None]
     return u
-
-
-@dataclass(frozen=True)
-class FavouredController:
-    """Proposition 1: move along one favoured half-direction at a time, chosen by ``argmax``.
-
-    With the default six axes: ``u_j = -u_j^max g_j / (a_j + |g_j|)``, other components zero,
-    so ``|u_j| < u_j^max`` (Corollary 1). With ``Argmax.PAPER`` every ``a_j = a``; with
-    ``Argmax.RATE`` the rotation axis uses ``a_theta = a * L_theta`` so ``a`` is one number in
-    1/m whatever the axis. With any positively spanning set ``directions`` (unit d_k of the
-    scaled space ``v = (u_x, u_y, L_theta u_theta)``, see :class:`HalfDirections`):
-    ``v = -V_k (g~.d_k) / (a + |g~.d_k|) d_k`` over the descent directions ``g~.d_k < 0``,
-    ``g~ = (g_x, g_y, g_theta / L_theta)``, k maximising ``|g~.d_k| V_k`` ("rate") or
-    ``|g.d_k|`` ("paper", unscaled space); ``|v| < V_k`` (docs/navigation.md, "Any set of
-    half-directions").
-
-    Attributes:
-        nav: The navigation function.
-        u_max: Drive limits ``[u_x, u_y, u_theta]`` (m/s, m/s, rad/s), shape ``(3,)``; with
-            ``directions.speeds`` None each V_k is the largest speed along d_k inside this box.
-        a: Saturation constant of eq. (5) in 1/m (> 0); below ``|g| ~ a`` the law is linear.
-        argmax: Selection rule.
-        shaping: Potential descended (phi, or -log(1 - phi)).
-        hysteresis: h >= 1. When the previous direction is given to :meth:`commands`, the
-            scores of its line (the axis, both senses; for a general set d_k and -d_k) are
-            multiplied by h before the argmax, so the law keeps a line until another one is
-            h times better. h = 1 is the paper's law. The proof of Proposition 1 carries over
-            with the chosen axis only satisfying h |g_j| w_j >= |g_i| w_i: the bound becomes
-            V' <= -u_j |g_j| / (a + |g_j|) * |g_j| (1 - h sum_i c_ij), so (4) tightens to
-            sum_i c_ij < 1 / h. A drive whose axis changes cost a start-up transient (the
-            physics model's: the body accelerates at most mu*g) needs h > 1 not to chatter.
-        directions: The favoured set: ``"axes"`` (eq. (5)), a :class:`HalfDirections`, or a
-            list of 3-vectors. Direction codes (:meth:`commands`) are 0 x, 1 y, 2 theta for
-            "axes" and the index k into the set otherwise.
-        saturation: :attr:`Saturation.CLIP` for the hard clip; otherwise eq. (5)'s
-            ``x / (a + x)`` (its own, ``OWN``, and ``RATIONAL``).
-        step_bound: None (the paper's law), or a :class:`~controllers.step_bound.StepBound`
-            that scales each command down where one period could reach an obstacle.
-        line_search: None (the paper's law), or a :class:`~controllers.line_search.LineSearch`
-            that shortens a held command whose step would not lower V (Armijo).
-    """
-
-    nav: NavigationFunction
-    u_max: np.ndarray
-    a: float = 1.0
-    argmax: Argmax = Argmax.RATE
-    shaping: Shaping = Shaping.NONE
-    hysteresis: float = 1.0
-    directions: HalfDirections | str | list = "axes"
-    saturation: Saturation = Saturation.OWN
-    step_bound: StepBound | None = None
-    line_search: LineSearch | None = None
-    table: DirectionTable = field(init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "u_max", _check_limits(self.u_max, self.a))
-        object.__setattr__(self, "argmax", Argmax(self.argmax))
-        object.__setattr__(self, "shaping", Shaping(self.shaping))
-        object.__setattr__(self, "saturation", Saturation(self.saturation))
-        check_hysteresis(self.hysteresis)
-        object.__setattr__(self, "directions", half_directions(self.directions))
-        object.__setattr__(self, "table", direction_table(
-            self.directions, self.u_max, self.a, _axis_scale(self.nav, self.argmax),
-            rate=self.argmax is Argmax.RATE))
-
-    @property
-    def a_vec(self) -> np.ndarray:
-        """Per-axis saturation constants ``(3,)`` (1/m, 1/m, 1/rad)."""
-        return self.a * _axis_scale(self.nav, self.argmax)
-
-    def goal_rates(self) -> np.ndarray:
-        """Linear decay rates ``lambda_i`` (1/s) of each axis near the goal, shape ``(3,)``.
-
-        These are the axis set's (eq. (5)); another set's law is not diagonal near the goal.
-        """
-        return self.u_max * self.nav.goal_hessian() / self.a_vec
-
-    def commands(self, q: np.ndarray, previous: np.ndarray | None = None
-                 ) -> tuple[np.ndarray, np.ndarray]:
-        """Vectorised law for poses ``(n, 3)``: body velocities ``(n, 3)`` and codes ``(n,)``.
-
-        Codes are the axes (0 x, 1 y, 2 theta) for the "axes" set, else the index k into
-        ``directions``. ``previous`` (n,) are the codes returned last time (-1 or None: no
-        preference); with ``hysteresis`` > 1 their line is kept unless another scores h times
-        higher. At a critical point (g = 0) u = 0 and the code is 0.
-        """
-        q = np.atleast_2d(np.asarray(q, dtype=float))
-        if self.line_search is None:
-            g, log_phi = body_gradient(self.nav, q, self.shaping), None
-        else:
-            g, log_phi = body_gradient_and_log_phi(self.nav, q, self.shaping)
-        t, d = self.table, self.directions
-        u, k = half_direction_law(
-            g, t.normals, t.u_max, t.a, t.weight, lines=d.lines, hysteresis=self.hysteresis,
-            previous=None if previous is None else d.indices(previous),
-            clip=self.saturation is Saturation.CLIP)
-        if self.line_search is not None:
-            u = self.line_search.apply(self.nav, self.shaping, q, u, g, log_phi)
-        if self.step_bound is not None:
-            u = self.step_bound.apply(q, u)
-        return u, d.codes(k)
-
-    def __call__(self, q: np.ndarray) -> Command:
-        """The command for one pose ``(3,)`` (m, m, rad)."""
-        u, j = self.commands(q)
-        return Command(u[0], int(j[0]))
-
-
-@dataclass(frozen=True)
-class WholeSpaceController:
-    """Baseline: ``u = -G g`` with all axes at once, scaled down uniformly to the drive limits.
-
-    The gain ``G_i = u_i^max / a_i`` (``a_i`` as in :attr:`FavouredController.a_vec` with
-    ``Argmax.RATE``) makes the baseline match the favoured law's gain in its linear region, so
-    the two differ only by actuating one axis or all. Saturation multiplies the whole vector by
-    ``min(1, min_i u_i^max / |u_i|)``, which keeps its direction.
-
-    Attributes:
-        nav: The navigation function.
-        u_max: Drive limits ``(3,)`` (m/s, m/s, rad/s).
-        a: Gain constant in 1/m (> 0).
-        shaping: Potential descended (phi, or -log(1 - phi)).
-        saturation: :attr:`Saturation.RATIONAL` for eq. (5)'s shape on the whole vector;
-            otherwise the hard clip alone (its own, ``OWN``, and ``CLIP``).
-        step_bound: As :attr:`FavouredController.step_bound`.
-        line_search: As :attr:`FavouredController.line_search`.
-    """
-
-    nav: NavigationFunction
-    u_max: np.ndarray
-    a: float = 1.0
-    shaping: Shaping = Shaping.NONE
-    saturation: Saturation = Saturation.OWN
-    step_bound: StepBound | None = None
-    line_search: LineSearch | None = None
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "u_max", _check_limits(self.u_max, self.a))
-        object.__setattr__(self, "shaping", Shaping(self.shaping))
-        object.__setattr__(self, "saturation", Saturation(self.saturation))
-
-    @property
-    def gain(self) -> np.ndarray:
-        """``G`` of the law, shape ``(3,)`` (m^2/s, m^2/s, rad^2/s)."""
-        return self.u_max / (self.a * _axis_scale(self.nav, Argmax.RATE))
-
-    def goal_rates(self) -> np.ndarray:
-        """Linear decay rates ``lambda_i`` (1/s) of each axis near the goal, shape ``(3,)``."""
-        return self.gain * self.nav.goal_hessian()
-
-    def commands(self, q: np.ndarray, previous: np.ndarray | None = None
-                 ) -> tuple[np.ndarray, np.ndarray]:
-        """Vectorised law for poses ``(n, 3)``: velocities ``(n, 3)`` and ``-1`` axes ``(n,)``.
-
-        ``previous`` is accepted for the :class:`Controller` interface and not used.
-        """
-        q = np.atleast_2d(np.asarray(q, dtype=float))
-        rational = ((self.a, _axis_scale(self.nav, Argmax.RATE))
-                    if self.saturation is Saturation.RATIONAL else None)
-        if self.line_search is None:
-            g, log_phi = body_gradient(self.nav, q, self.shaping), None
-        else:
-            g, log_phi = body_gradient_and_log_phi(self.nav, q, self.shaping)
-        u = whole_space_law(g, self.gain, self.u_max, rational=rational)
-        if self.line_search is not None:
-            u = self.line_search.apply(self.nav, self.shaping, q, u, g, log_phi)
-        if self.step_bound is not None:
-            u = self.step_bound.apply(q, u)
-        return u, np.full(len(q), -1)
-
-    def __call__(self, q: np.ndarray) -> Command:
-        """The command for one pose ``(3,)`` (m, m, rad)."""
-        u, _ = self.commands(q)
-        return Command(u[0], None)

@@ -10,7 +10,7 @@ import numpy as np
 
 from controllers.errors import ScenarioError
 from controllers.kinematic import REACH_DISTANCE
-from controllers.multi_laws import MultiController
+from controllers.laws import Controller
 from controllers.navigation import TeamNavigationFunction
 from controllers.se2 import se2_step, wrap_angle
 from controllers.velocity_error import ErrorFunction, ErrorModel, as_error_model
@@ -140,7 +140,7 @@ def _error_models(error_model: ErrorSpec | Sequence[ErrorSpec], n: int) -> list[
 
 def simulate_multi(
     nav: TeamNavigationFunction,
-    controller: MultiController,
+    controller: Controller,
     error_model: ErrorSpec | Sequence[ErrorSpec] = None,
     *,
     q0: np.ndarray,
@@ -160,7 +160,7 @@ def simulate_multi(
 
     Args:
         nav: The multi-robot navigation function (its world and goals).
-        controller: A :class:`MultiController`; the axes of the previous instant are passed as
+        controller: A :class:`Controller`; the axes of the previous instant are passed as
             ``previous`` (hysteresis).
         error_model: One error for all robots or a sequence of N: :class:`ErrorModel` (e.g. a
             :class:`~controllers.PaperError` with that robot's limits), a deterministic ``e(u)``,

@@ -9,12 +9,12 @@ from typing import Any
 
 import numpy as np
 
+from controllers.central import FavouredController, WholeSpaceController
 from controllers.directions import PHYSICS, HalfDirections, axes, half_directions
 from controllers.errors import ScenarioError
 from controllers.kinematic import step_count
-from controllers.laws import Argmax, FavouredController, Saturation, Shaping, WholeSpaceController
+from controllers.laws import Argmax, Saturation
 from controllers.line_search import LineSearch
-from controllers.multi_laws import MultiFavouredController, MultiWholeSpaceController
 from controllers.navcheck import (
     AUTO,
     NavigationCheck,
@@ -36,6 +36,7 @@ from controllers.scenario_settings import (
     NavigationSettings,
     SimulationSettings,
 )
+from controllers.shaping import Shaping
 from controllers.step_bound import StepBound
 from controllers.team_world import MultiRobotWorld
 from controllers.toml_tables import (
@@ -198,7 +199,7 @@ class MultiScenario:
 
     def make_multi_controller(
         self, kind: str, nav: TeamNavigationFunction | None = None
-    ) -> MultiFavouredController | MultiWholeSpaceController:
+    ) -> FavouredController | WholeSpaceController:
         """The central law ``"favoured"`` or ``"whole-space"`` with the configured limits.
 
         Raises:
@@ -208,10 +209,10 @@ class MultiScenario:
         c = self.controller
         search = LineSearch(c.dt) if c.line_search else None
         if kind == "favoured":
-            return MultiFavouredController(nav, np.asarray(c.u_max), c.a, Argmax(c.argmax),
+            return FavouredController(nav, np.asarray(c.u_max), c.a, Argmax(c.argmax),
                                            Shaping(c.shaping), line_search=search)
         if kind == "whole-space":
-            return MultiWholeSpaceController(nav, np.asarray(c.u_max), c.a, Shaping(c.shaping),
+            return WholeSpaceController(nav, np.asarray(c.u_max), c.a, Shaping(c.shaping),
                                              line_search=search)
         raise ScenarioError(f"controller must be one of {', '.join(CONTROLLERS)}, got {kind!r}")
 

@@ -12,14 +12,13 @@ from controllers import (
     Disc,
     FavouredController,
     FunctionError,
-    MultiFavouredController,
     MultiRobotWorld,
-    MultiWholeSpaceController,
     NavigationFunction,
     PaperError,
     ScenarioError,
     SphereWorld,
     TeamNavigationFunction,
+    WholeSpaceController,
     check_k_multi,
     choose_k_multi,
     random_world,
@@ -288,7 +287,7 @@ def test_central_law_is_proposition_1_for_each_robot(seed, shaping):
     nav = TeamNavigationFunction(world, goal, float(rng.uniform(1, 8)))
     u_max = 10 ** rng.uniform([-3, -3, -1], [-1, -1, 0.5], (3, 3))  # one row per robot
     a = 10 ** rng.uniform(-2, 1, 3)
-    ctrl = MultiFavouredController(nav, u_max, a, shaping=shaping)
+    ctrl = FavouredController(nav, u_max, a, shaping=shaping)
     q = poses(world, rng, 100, margin=0.0)
     u, j = ctrl.commands(q)
     # Corollary 1 per robot, one axis at a time.
@@ -335,7 +334,7 @@ def test_central_law_for_one_robot_is_the_favoured_controller():
     for shaping in ("none", "log"):
         for argmax in ("rate", "paper"):
             ref = FavouredController(single, U_MAX, 0.7, argmax, shaping, 1.5)
-            got = MultiFavouredController(multi, U_MAX, 0.7, argmax, shaping, 1.5)
+            got = FavouredController(multi, U_MAX, 0.7, argmax, shaping, 1.5)
             u, j = ref.commands(q, prev)
             mu, mj = got.commands(q[:, None, :], prev[:, None])
             np.testing.assert_array_equal(mj[:, 0], j)
@@ -349,13 +348,13 @@ def test_hysteresis_and_whole_space_act_per_robot():
     rng = np.random.default_rng(1)
     q = poses(world, rng, 200, margin=0.0)
     u_max = np.array([[0.01, 0.01, 0.5], [0.004, 0.01, 0.2], [0.01, 0.002, 1.0]])
-    free, j0 = MultiFavouredController(nav, u_max).commands(q)
+    free, j0 = FavouredController(nav, u_max).commands(q)
     # Robot 0 keeps any previous axis (h huge), robot 1 has h = 1 (paper), robot 2 a finite h.
     prev = np.broadcast_to(np.array([2, 2, 2]), (200, 3))
-    _, jh = MultiFavouredController(nav, u_max, hysteresis=[1e300, 1.0, 1.0]).commands(q, prev)
+    _, jh = FavouredController(nav, u_max, hysteresis=[1e300, 1.0, 1.0]).commands(q, prev)
     assert np.all(jh[:, 0] == 2)
     np.testing.assert_array_equal(jh[:, 1:], j0[:, 1:])
-    w, d = MultiWholeSpaceController(nav, u_max).commands(q)
+    w, d = WholeSpaceController(nav, u_max).commands(q)
     assert np.all(d == -1)
     # Each robot is scaled to its own limits (one rounding of a division) ...
     assert np.all(np.abs(w) <= u_max * (1 + 2 * EPS))
@@ -364,7 +363,7 @@ def test_hysteresis_and_whole_space_act_per_robot():
     grad = nav.gradient(q)
     g = np.einsum("mnji,mnj->mni", rotation(q[..., 2]), grad)
     assert np.all(np.sum(w * g, axis=2) <= 0)
-    raw = -MultiWholeSpaceController(nav, u_max).gain * g
+    raw = -WholeSpaceController(nav, u_max).gain * g
     cross = np.linalg.norm(np.cross(raw / u_max, w / u_max), axis=2)
     assert np.all(cross <= 1e-12 * np.linalg.norm(raw / u_max, axis=2) ** 2 + 1e-300)
 
@@ -404,7 +403,7 @@ def test_random_worlds_all_robots_arrive_without_collision(seed, n):
     world, start, goal = random_team(rng, n, n_obstacles=int(rng.integers(0, 3)))
     nav, found = choose_k_multi(TeamNavigationFunction(world, goal, 2.0), starts=start[None])
     assert found.ok
-    ctrl = MultiFavouredController(nav, U_MAX, 1.0, shaping="log")
+    ctrl = FavouredController(nav, U_MAX, 1.0, shaping="log")
     t_end = time_bound(ctrl, REACH_DISTANCE)
     res = simulate_multi(nav, ctrl, PaperError(U_MAX, floor=0.01), q0=start, t_end=t_end,
                          seed=seed % 1000)
@@ -417,7 +416,7 @@ def test_random_worlds_all_robots_arrive_without_collision(seed, n):
 def test_same_seed_same_bits_and_result_layout():
     world, start, goal = swap_world()
     nav = TeamNavigationFunction(world, goal, 3.0)
-    ctrl = MultiFavouredController(nav, U_MAX, 1.0, shaping="log", hysteresis=1.2)
+    ctrl = FavouredController(nav, U_MAX, 1.0, shaping="log", hysteresis=1.2)
     err = PaperError(U_MAX, floor=0.01)
     kw = {"q0": start, "t_end": 1.0}
     a = simulate_multi(nav, ctrl, err, seed=7, **kw)
@@ -472,7 +471,7 @@ def test_robots_meeting_is_a_collision_and_stops_the_run():
 def test_symmetric_swap_stalls_at_a_saddle_and_the_paper_error_frees_it():
     world, start, goal = swap_world()
     nav = TeamNavigationFunction(world, goal, 3.0)
-    ctrl = MultiFavouredController(nav, U_MAX, 1.0, shaping="log")
+    ctrl = FavouredController(nav, U_MAX, 1.0, shaping="log")
     # No error: the law keeps the mirror symmetry exactly (robot 0 only ever moves along its
     # body y, robots 1 and 2 mirror each other) and the run settles at a symmetric critical
     # point 72 mm from the goals.
@@ -512,7 +511,7 @@ def make_nav(goals=GOOD, radii=(0.008, 0.008), obstacles=OBS, k=3.0):
 
 def run_from(starts):
     nav = make_nav()
-    return simulate_multi(nav, MultiFavouredController(nav, U_MAX), None, q0=starts, t_end=0.1)
+    return simulate_multi(nav, FavouredController(nav, U_MAX), None, q0=starts, t_end=0.1)
 
 
 @pytest.mark.parametrize(
@@ -536,15 +535,15 @@ def run_from(starts):
         (lambda: make_nav(radii=(0.008, 0.03), obstacles=(Disc((0.0, 0.0), 0.01),)),
          r"robots\[1\] \(radius 0\.03 m\): obstacles\[0\] .* touches the shrunk workspace"),
         (lambda: make_nav(k=0.5), r"navigation\.k must be a finite number >= 1"),
-        (lambda: MultiFavouredController(make_nav(), [[0.01, 0.01, 0.5], [0.01, 0.0, 0.5]]),
+        (lambda: FavouredController(make_nav(), [[0.01, 0.01, 0.5], [0.01, 0.0, 0.5]]),
          r"robots\[1\]\.u_max must be 3 positive numbers"),
-        (lambda: MultiFavouredController(make_nav(), np.ones((3, 3))),
+        (lambda: FavouredController(make_nav(), np.ones((3, 3))),
          r"controller\.u_max must be 3 positive numbers or one such triple per robot \(2\)"),
-        (lambda: MultiFavouredController(make_nav(), U_MAX, a=[1.0, 0.0]),
+        (lambda: FavouredController(make_nav(), U_MAX, a=[1.0, 0.0]),
          r"robots\[1\]\.a must be > 0"),
-        (lambda: MultiFavouredController(make_nav(), U_MAX, hysteresis=[1.0, 0.5]),
+        (lambda: FavouredController(make_nav(), U_MAX, hysteresis=[1.0, 0.5]),
          r"robots\[1\]\.hysteresis must be >= 1"),
-        (lambda: MultiWholeSpaceController(make_nav(), U_MAX, a=[1.0, 2.0, 3.0]),
+        (lambda: WholeSpaceController(make_nav(), U_MAX, a=[1.0, 2.0, 3.0]),
          r"controller\.a must be one number or 2"),
     ],
 )

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from controllers import (
-    MultiFavouredController,
+    FavouredController,
     MultiScenario,
-    MultiWholeSpaceController,
     Scenario,
     ScenarioError,
+    WholeSpaceController,
     load_multi_scenario,
     multi_scenario_from_dict,
     read_toml,
@@ -91,7 +91,7 @@ def test_controllers_are_built_from_the_shared_settings():
     nav = scen.navigation_function()
     fav = scen.make_multi_controller("favoured", nav)
     ws = scen.make_multi_controller("whole-space", nav)
-    assert isinstance(fav, MultiFavouredController) and isinstance(ws, MultiWholeSpaceController)
+    assert isinstance(fav, FavouredController) and isinstance(ws, WholeSpaceController)
     np.testing.assert_array_equal(fav.u_max, np.tile(scen.controller.u_max, (3, 1)))
     with pytest.raises(ScenarioError, match="controller must be one of"):
         scen.make_multi_controller("quantum", nav)

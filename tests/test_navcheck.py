@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 from controllers import K_LADDER, scenario_from_dict
+from controllers.central import FavouredController
 from controllers.grid_check import check_k, descend_ratio, ratio_terms
-from controllers.laws import FavouredController, Shaping
 from controllers.navcheck import SLOW_REQUEST
 from controllers.random_scenarios import random_scenario
+from controllers.shaping import Shaping
 from stickslip_mj.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]

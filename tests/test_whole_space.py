@@ -10,7 +10,7 @@ import pytest
 
 from controllers import FavouredController, Saturation, WholeSpaceController, spanning_constant
 from controllers.directions import PHYSICS
-from controllers.laws import body_gradient
+from controllers.shaping import body_gradient
 from stickslip_mj.closed_loop.loop import LoopResult
 from stickslip_mj.closed_loop.scenario import load_scenario
 from stickslip_mj.errors import UserError

@@ -2,7 +2,7 @@
 
 The robots stand on the one plate of one scene (physics.world_scene.build_team_model), each with
 its own preset, its own inverse drive map and its own six channels. Every control period the
-central controller (controllers.MultiController, as MiCRoN's one central computer) is given
+central controller (controllers.Controller, as MiCRoN's one central computer) is given
 every robot's pose at once and returns every robot's body velocity; the one
 :class:`~stickslip_mj.closed_loop.loop.ClosedLoop` turns them into waveforms and steps the whole
 scene in C. A robot touching an obstacle, the wall or another robot is read from its bumper's
@@ -22,10 +22,10 @@ import numpy as np
 
 from controllers import (
     CONTROLLERS,
-    MultiController,
+    Controller,
     MultiRobotWorld,
     ScenarioError,
-    multi_a_for_period,
+    a_for_period,
 )
 from stickslip_mj.closed_loop.camera import team_cameras
 from stickslip_mj.closed_loop.episodes import (
@@ -139,7 +139,7 @@ class TeamResult:
                     collided=self.any_collided, duration_s=float(self.t[-1]), **self.extra)
 
 
-def run_team(built: BuiltModel, controller: MultiController, imaps: Sequence[InverseMap], *,
+def run_team(built: BuiltModel, controller: Controller, imaps: Sequence[InverseMap], *,
              world: MultiRobotWorld, starts: np.ndarray, goals: np.ndarray,
              settings: LoopSettings | None = None, label: str = "team",
              sensing: Sequence[Sensing] | None = None, nthread: int = 0,
@@ -268,7 +268,7 @@ def run_team_physics(scenario: PhysicsMultiScenario, kind: str = "favoured", *,
     settings = loop_settings(phys, t_run)
     nav = checked_navigation(scenario)
     a = np.maximum(scenario.controller.a,
-                   multi_a_for_period(nav, u_max, settings.control_period,
+                   a_for_period(nav, u_max, settings.control_period,
                                       target=GOAL_DECAY_PER_PERIOD))
     try:
         law = dataclasses.replace(scenario.make_multi_controller(kind, nav), u_max=u_max, a=a)
