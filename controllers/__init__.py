@@ -31,7 +31,6 @@ from controllers.laws import (
     rotation,
     whole_space_law,
 )
-from controllers.multi_kinematic import MultiKinematicResult, RobotTrack, simulate_multi
 from controllers.navcheck import AUTO, K_LADDER, NavigationCheck
 from controllers.navigation import NavigationFunction, TeamNavigationFunction
 from controllers.scenario import (
@@ -52,6 +51,7 @@ from controllers.scenario import (
 from controllers.se2 import se2_step, wrap_angle
 from controllers.shaping import Shaping, body_gradient
 from controllers.team_check import MultiKCheck, check_k_multi, choose_k_multi
+from controllers.team_kinematic import MultiKinematicResult, RobotTrack, simulate_multi
 from controllers.team_world import MultiRobotWorld, robot_pairs
 from controllers.transformation import TransformationNavigation
 from controllers.velocity_error import (

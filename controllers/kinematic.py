@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -14,6 +14,9 @@ from controllers.navigation import NavigationFunction
 from controllers.se2 import se2_step, wrap_angle
 from controllers.velocity_error import ErrorFunction, ErrorModel, as_error_model
 from controllers.world import SphereWorld
+
+ErrorSpec = ErrorModel | ErrorFunction | None
+"""One robot's error: an :class:`ErrorModel`, a deterministic ``e(u)``, or None (no error)."""
 
 REACH_DISTANCE = 1e-4
 """Distance (m) used for ``time_to_100um_s``: the 100 um stop radius of the paper's experiment."""
@@ -53,7 +56,25 @@ class NavigationResult(Protocol):
 
 
 @dataclass(frozen=True)
-class KinematicResult:
+class Sampled:
+    """The arrays every kinematic run records at its control instants (one robot or a team).
+
+    Shapes are one robot's (:class:`KinematicResult`); a team's
+    (:class:`~controllers.team_kinematic.MultiKinematicResult`) have a robot axis after the
+    first.
+    """
+
+    t: np.ndarray
+    pose: np.ndarray
+    u: np.ndarray
+    error: np.ndarray
+    direction: np.ndarray
+    distance: np.ndarray
+    clearance: np.ndarray
+
+
+@dataclass(frozen=True)
+class KinematicResult(Sampled):
     """One simulated run, sampled at the control instants.
 
     Attributes:
@@ -74,13 +95,6 @@ class KinematicResult:
         seed: Seed of the error draws.
     """
 
-    t: np.ndarray
-    pose: np.ndarray
-    u: np.ndarray
-    error: np.ndarray
-    direction: np.ndarray
-    distance: np.ndarray
-    clearance: np.ndarray
     final_distance_m: float
     final_heading_error_rad: float
     min_clearance_m: float
@@ -141,6 +155,82 @@ def step_count(dt: float, t_end: float, *, dt_name: str = "dt", t_end_name: str 
     return int(round(ratio))
 
 
+def setup(dt: float, t_end: float, seed: int | None, *errors: ErrorSpec
+          ) -> tuple[int, list[ErrorModel], np.random.Generator]:
+    """A run's periods (:func:`step_count`), its error models and its one generator."""
+    return step_count(dt, t_end), [as_error_model(e) for e in errors], \
+        np.random.default_rng(seed)
+
+
+@dataclass(frozen=True)
+class Samples:
+    """What :func:`run` records at the control instants, up to and with the last.
+
+    Attributes:
+        pose, u, error: ``(n, N, 3)`` (m, m, rad; m/s, m/s, rad/s).
+        direction: ``(n, N)``.
+        clearance: Each robot's gap to the obstacles and the boundary ``(n, N)`` (m).
+        pairwise: Each pair's gap ``(n, P)`` (m).
+        collided: Whether the run stopped at a touch.
+    """
+
+    pose: np.ndarray
+    u: np.ndarray
+    error: np.ndarray
+    direction: np.ndarray
+    clearance: np.ndarray
+    pairwise: np.ndarray
+    collided: bool
+
+
+def run(controller: Controller, errs: list[ErrorModel], rng: np.random.Generator, *,
+        q0: np.ndarray, goals: np.ndarray, clearance: Any, pairwise: Any, team: bool,
+        dt: float, steps: int, stop_distance: float | None) -> Samples:
+    """The one kinematic loop of N >= 1 robots: models (1)/(2) under a zero-order-hold law.
+
+    Every control instant the law maps the configuration ``(N, 3)`` to N body twists (a team's
+    controller sees ``(1, N, 3)``, one robot's its pose ``(1, 3)``), robot i's error is drawn
+    for its own command (robots in index order, from one generator; one model in ``errs`` is
+    called once with all N rows), and every robot is advanced by the exact SE(2) step over
+    ``dt``. The run stops at ``steps``, at the first instant where a robot touches an obstacle,
+    the boundary (``clearance``) or another robot (``pairwise``), or (with ``stop_distance``)
+    when every robot is that close to its goal; up to there a stopped run is the full run's,
+    bit for bit.
+    """
+    n = len(goals)
+    q = np.empty((steps + 1, n, 3))
+    u = np.zeros((steps + 1, n, 3))
+    e = np.zeros((steps + 1, n, 3))
+    direction = np.empty((steps + 1, n), dtype=int)
+    clear = np.empty((steps + 1, n))
+    pclear = np.empty((steps + 1, n * (n - 1) // 2))
+    q[0] = q0
+    last, collided = steps, False
+    for i in range(steps + 1):
+        cmd, j = controller.commands(q[i][None] if team else q[i],
+                                     direction[i - 1] if i else None)
+        u[i], direction[i] = cmd.reshape(n, 3), j.reshape(n)
+        clear[i] = clearance(q[i, :, :2])
+        pclear[i] = pairwise(q[i, :, :2])
+        if np.any(clear[i] <= 0) or np.any(pclear[i] <= 0):
+            last, collided = i, True
+            break
+        # one robot: the norm of its (2,) offset, as simulate always took it
+        dist = np.linalg.norm(q[i, :, :2] - goals[:, :2], axis=1) if team else \
+            np.array([np.linalg.norm(q[i, 0, :2] - goals[0, :2])])
+        if i == steps or (stop_distance is not None and bool(np.all(dist <= stop_distance))):
+            last = i
+            break
+        if len(errs) == 1:  # one model: one call for all rows (PaperError: the same draws)
+            e[i] = errs[0].sample(u[i], rng)
+        else:
+            for r in range(n):
+                e[i, r] = errs[r].sample(u[i, r : r + 1], rng)[0]
+        q[i + 1] = se2_step(q[i], u[i] + e[i], dt)
+    sl = slice(0, last + 1)
+    return Samples(q[sl], u[sl], e[sl], direction[sl], clear[sl], pclear[sl], collided)
+
+
 def simulate(
     world: SphereWorld,
     nav: NavigationFunction,
@@ -156,18 +246,19 @@ def simulate(
     """Simulate one run of model (2) (favoured law) or model (1) (whole-space law).
 
     Both models read ``q' = R(theta) (u + e(u))``; for the favoured law ``u = u o sigma_j`` has
-    one non-zero entry, which is model (2). The law is sampled every ``dt`` and held (zero-order
-    hold) with one error draw per interval; the pose is advanced exactly (:func:`se2_step`), so
-    ``dt`` is the control period and the only time discretisation. The run stops at ``t_end``,
-    at the first sample where the robot disc touches an obstacle or the boundary, or (with
-    ``stop_distance``) at the first sample within that distance of the goal; up to there a
-    stopped run is the full run's, bit for bit.
+    one non-zero entry, which is model (2). This is :func:`run` for a team of one (the team's
+    is :func:`controllers.team_kinematic.simulate_multi`): the law is sampled every ``dt`` and
+    held (zero-order hold) with one error draw per interval; the pose is advanced exactly
+    (:func:`se2_step`), so ``dt`` is the control period and the only time discretisation. The
+    run stops at ``t_end``, at the first sample where the robot disc touches an obstacle or the
+    boundary, or (with ``stop_distance``) at the first sample within that distance of the
+    goal; up to there a stopped run is the full run's, bit for bit.
 
     Args:
         world: The sphere world (for clearance).
         nav: The navigation function (for the goal).
-        controller: A :class:`~controllers.laws.FavouredController` or
-            :class:`~controllers.laws.WholeSpaceController` (any :class:`Controller`); the
+        controller: A :class:`~controllers.central.FavouredController` or
+            :class:`~controllers.central.WholeSpaceController` (any :class:`Controller`); the
             favoured axis of the previous sample is passed as ``previous`` (hysteresis).
         error_model: An :class:`ErrorModel`, a deterministic callable ``e(u)``, or None (no error).
         q0: Start pose ``(3,)`` (m, m, rad).
@@ -179,49 +270,35 @@ def simulate(
     Returns:
         The sampled trajectory and its summary.
     """
-    steps = step_count(dt, t_end)
-    err = as_error_model(error_model)
-    rng = np.random.default_rng(seed)
-    q = np.empty((steps + 1, 3))
-    u = np.zeros((steps + 1, 3))
-    e = np.zeros((steps + 1, 3))
-    direction = np.empty(steps + 1, dtype=int)
-    q[0] = np.asarray(q0, dtype=float).reshape(3)
-    n = steps
-    collided = False
-    for i in range(steps + 1):
-        cmd, j = controller.commands(q[i : i + 1], direction[i - 1 : i] if i else None)
-        u[i], direction[i] = cmd[0], j[0]
-        if world.clearance(q[i, :2]) <= 0:
-            collided, n = True, i
-            break
-        if i == steps or (stop_distance is not None
-                          and np.linalg.norm(q[i, :2] - nav.goal[:2]) <= stop_distance):
-            n = i
-            break
-        e[i] = err.sample(cmd, rng)[0]
-        q[i + 1] = se2_step(q[i : i + 1], cmd + e[i : i + 1], dt)[0]
-    sl = slice(0, n + 1)
-    t = np.arange(n + 1) * dt
-    dist = np.linalg.norm(q[sl, :2] - nav.goal[:2], axis=1)
-    clear = np.asarray(world.clearance(q[sl, :2]))
+    steps, errs, rng = setup(dt, t_end, seed, error_model)
+    s = run(controller, errs, rng, q0=np.asarray(q0, dtype=float).reshape(1, 3),
+            goals=nav.goal[None], clearance=world.clearance, pairwise=_no_pairs, team=False,
+            dt=dt, steps=steps, stop_distance=stop_distance)
+    q = s.pose[:, 0]
+    t = np.arange(len(q)) * dt
+    dist = np.linalg.norm(q[:, :2] - nav.goal[:2], axis=1)
+    clear = s.clearance[:, 0]
     hit = np.flatnonzero(dist <= REACH_DISTANCE)
     return KinematicResult(
         t=t,
-        pose=q[sl],
-        u=u[sl],
-        error=e[sl],
-        direction=direction[sl],
+        pose=q,
+        u=s.u[:, 0],
+        error=s.error[:, 0],
+        direction=s.direction[:, 0],
         distance=dist,
         clearance=clear,
         final_distance_m=float(dist[-1]),
-        final_heading_error_rad=float(wrap_angle(q[n, 2] - nav.goal[2])),
+        final_heading_error_rad=float(wrap_angle(q[-1, 2] - nav.goal[2])),
         min_clearance_m=float(clear.min()),
         time_to_100um_s=float(t[hit[0]]) if hit.size else None,
-        collided=collided,
+        collided=s.collided,
         dt=dt,
         seed=seed,
     )
+
+
+def _no_pairs(p: np.ndarray) -> np.ndarray:
+    return np.empty(0)
 
 
 @dataclass(frozen=True)
@@ -262,9 +339,7 @@ def simulate_batch(
 
     Stops early once every run has met the tolerances or collided.
     """
-    steps = step_count(dt, t_end)
-    err = as_error_model(error_model)
-    rng = np.random.default_rng(seed)
+    steps, (err,), rng = setup(dt, t_end, seed, error_model)
     q = np.array(q0, dtype=float).reshape(-1, 3)
     n = len(q)
     collided = np.zeros(n, dtype=bool)

@@ -1,4 +1,4 @@
-"""The kinematic simulation of N robots under one central law (models (1)/(2) for each robot)."""
+"""A team's kinematic run: :func:`controllers.kinematic.run` for N robots, and its result."""
 
 from __future__ import annotations
 
@@ -9,14 +9,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.errors import ScenarioError
-from controllers.kinematic import REACH_DISTANCE
+from controllers.kinematic import REACH_DISTANCE, ErrorSpec, Sampled, run, setup
 from controllers.laws import Controller
 from controllers.navigation import TeamNavigationFunction
-from controllers.se2 import se2_step, wrap_angle
-from controllers.velocity_error import ErrorFunction, ErrorModel, as_error_model
-
-ErrorSpec = ErrorModel | ErrorFunction | None
-"""One robot's error: an :class:`ErrorModel`, a deterministic ``e(u)``, or None (no error)."""
+from controllers.se2 import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -41,7 +37,7 @@ class RobotTrack:
 
 
 @dataclass(frozen=True)
-class MultiKinematicResult:
+class MultiKinematicResult(Sampled):
     """One simulated multi-robot run, sampled at the control instants.
 
     Attributes:
@@ -69,13 +65,6 @@ class MultiKinematicResult:
         seed: Seed of the error draws.
     """
 
-    t: np.ndarray
-    pose: np.ndarray
-    u: np.ndarray
-    error: np.ndarray
-    direction: np.ndarray
-    distance: np.ndarray
-    clearance: np.ndarray
     pairwise_clearance: np.ndarray
     pairs: np.ndarray
     goals: np.ndarray
@@ -128,14 +117,17 @@ class MultiKinematicResult:
         }
 
 
-def _error_models(error_model: ErrorSpec | Sequence[ErrorSpec], n: int) -> list[ErrorModel]:
+def _error_models(error_model: ErrorSpec | Sequence[ErrorSpec], n: int) -> list[ErrorSpec]:
+    """One error for all robots, or one per robot (the same object N times counts as one)."""
     if isinstance(error_model, (list, tuple)):
         if len(error_model) != n:
             raise ScenarioError(
                 f"error models: give one or one per robot ({n}), got {len(error_model)}"
             )
-        return [as_error_model(e) for e in error_model]
-    return [as_error_model(error_model)] * n
+        if all(e is error_model[0] for e in error_model):
+            return [error_model[0]]
+        return list(error_model)
+    return [error_model]
 
 
 def simulate_multi(
@@ -151,17 +143,17 @@ def simulate_multi(
 ) -> MultiKinematicResult:
     """Simulate N robots under one central law, each by model (1)/(2) with its own error.
 
-    Every control instant the central law maps the configuration to N body twists, robot i's
-    error is drawn for its own command (robots in index order, from one generator), and every
-    robot is advanced by the exact SE(2) step over ``dt`` (zero-order hold, as
-    :func:`~controllers.simulate`). The run stops at ``t_end``, at the first sample where a
-    robot disc touches an obstacle, the boundary or another robot, or when every robot is
-    within ``stop_distance`` of its goal.
+    The loop is :func:`controllers.kinematic.run`, the one robot's: every control instant the
+    central law maps the configuration to N body twists, robot i's error is drawn for its own
+    command (robots in index order, from one generator), and every robot is advanced by the
+    exact SE(2) step over ``dt`` (zero-order hold). The run stops at ``t_end``, at the first
+    sample where a robot disc touches an obstacle, the boundary or another robot, or when every
+    robot is within ``stop_distance`` of its goal.
 
     Args:
-        nav: The multi-robot navigation function (its world and goals).
-        controller: A :class:`Controller`; the axes of the previous instant are passed as
-            ``previous`` (hysteresis).
+        nav: The team's navigation function (its world and goals).
+        controller: A :class:`~controllers.laws.Controller` of the team; the axes of the
+            previous instant are passed as ``previous`` (hysteresis).
         error_model: One error for all robots or a sequence of N: :class:`ErrorModel` (e.g. a
             :class:`~controllers.PaperError` with that robot's limits), a deterministic ``e(u)``,
             or None. One model is called once per instant with all N rows ``(N, 3)``; a
@@ -176,73 +168,45 @@ def simulate_multi(
         The sampled run and its summary.
 
     Raises:
-        ScenarioError: Starts that are not a free configuration, or a wrong number of errors.
+        ScenarioError: Starts that are not a free configuration, a wrong number of errors, or
+            a period, duration or stop distance out of range.
     """
     world = nav.world
     n = world.n_robots
     start = world.check_configuration(q0, "start")
-    if not (math.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be > 0 s, got {dt}")
-    if not (math.isfinite(t_end) and t_end >= 0):
-        raise ValueError(f"t_end must be >= 0 s, got {t_end}")
     if stop_distance is not None and not (math.isfinite(stop_distance) and stop_distance >= 0):
-        raise ValueError(f"stop_distance must be >= 0 m or None, got {stop_distance}")
-    steps = int(round(t_end / dt))
-    errs = _error_models(error_model, n)
-    shared = all(err is errs[0] for err in errs)
-    rng = np.random.default_rng(seed)
+        raise ScenarioError(f"stop_distance must be >= 0 m or None, got {stop_distance}")
+    steps, errs, rng = setup(dt, t_end, seed, *_error_models(error_model, n))
+    s = run(controller, errs, rng, q0=start, goals=nav.goals, clearance=world.clearance,
+            pairwise=world.pairwise_clearance, team=True, dt=dt, steps=steps,
+            stop_distance=stop_distance)
     pairs = world.pairs
-    q = np.empty((steps + 1, n, 3))
-    u = np.zeros((steps + 1, n, 3))
-    e = np.zeros((steps + 1, n, 3))
-    direction = np.empty((steps + 1, n), dtype=int)
-    clear = np.empty((steps + 1, n))
-    pclear = np.empty((steps + 1, len(pairs)))
-    q[0] = start
-    last = steps
-    for i in range(steps + 1):
-        cmd, j = controller.commands(q[i : i + 1], direction[i - 1 : i] if i else None)
-        u[i], direction[i] = cmd[0], j[0]
-        clear[i] = world.clearance(q[i, :, :2])
-        pclear[i] = world.pairwise_clearance(q[i, :, :2])
-        dist = np.linalg.norm(q[i, :, :2] - nav.goals[:, :2], axis=1)
-        done = stop_distance is not None and bool(np.all(dist <= stop_distance))
-        if np.any(clear[i] <= 0) or np.any(pclear[i] <= 0) or done or i == steps:
-            last = i
-            break
-        if shared:  # one model: one call for all rows (PaperError: the same draws as N calls)
-            e[i] = errs[0].sample(u[i], rng)
-        else:
-            for r in range(n):
-                e[i, r] = errs[r].sample(u[i, r : r + 1], rng)[0]
-        q[i + 1] = se2_step(q[i], u[i] + e[i], dt)
-    sl = slice(0, last + 1)
-    t = np.arange(last + 1) * dt
-    distance = np.linalg.norm(q[sl, :, :2] - nav.goals[:, :2], axis=2)
+    t = np.arange(len(s.pose)) * dt
+    distance = np.linalg.norm(s.pose[..., :2] - nav.goals[:, :2], axis=2)
     # A robot's gap to anything: its own obstacle gap, and every pair it belongs to.
-    gap = clear[sl].copy()
+    gap = s.clearance.copy()
     for p, (a, b) in enumerate(pairs):
-        gap[:, a] = np.minimum(gap[:, a], pclear[sl, p])
-        gap[:, b] = np.minimum(gap[:, b], pclear[sl, p])
+        gap[:, a] = np.minimum(gap[:, a], s.pairwise[:, p])
+        gap[:, b] = np.minimum(gap[:, b], s.pairwise[:, p])
     reach = []
     for r in range(n):
         hit = np.flatnonzero(distance[:, r] <= REACH_DISTANCE)
         reach.append(float(t[hit[0]]) if hit.size else None)
     return MultiKinematicResult(
         t=t,
-        pose=q[sl],
-        u=u[sl],
-        error=e[sl],
-        direction=direction[sl],
+        pose=s.pose,
+        u=s.u,
+        error=s.error,
+        direction=s.direction,
         distance=distance,
-        clearance=clear[sl],
-        pairwise_clearance=pclear[sl],
+        clearance=s.clearance,
+        pairwise_clearance=s.pairwise,
         pairs=pairs,
         goals=nav.goals,
         final_distance_m=distance[-1].copy(),
-        final_heading_error_rad=wrap_angle(q[last, :, 2] - nav.goals[:, 2]),
+        final_heading_error_rad=wrap_angle(s.pose[-1, :, 2] - nav.goals[:, 2]),
         min_clearance_m=gap.min(axis=0),
-        min_pairwise_clearance_m=float(pclear[sl].min()) if len(pairs) else None,
+        min_pairwise_clearance_m=float(s.pairwise.min()) if len(pairs) else None,
         time_to_100um_s=tuple(reach),
         collided=gap[-1] <= 0,
         dt=dt,
