@@ -119,27 +119,11 @@ class Scenario:
         shipped favoured set); without it that keyword is refused.
         """
         nav = nav or self.navigation_function()
-        c = self.controller
         # The transformation's barrier is thinner than a step: its sampled law is bounded by
         # the clearance (controllers.step_bound); the Rimon-Koditschek law is the paper's.
-        bound = StepBound(self.world, c.dt, self.error_model()) \
+        bound = StepBound(self.world, self.controller.dt, self.error_model()) \
             if isinstance(nav, TransformationNavigation) else None
-        search = LineSearch(c.dt) if c.line_search else None
-        if kind == "favoured":
-            dirs = c.directions
-            if dirs == PHYSICS and physics_directions is not None:
-                dirs = physics_directions
-            return FavouredController(
-                nav, np.asarray(c.u_max), c.a, Argmax(c.argmax), Shaping(c.shaping),
-                directions=half_directions(
-                    list(dirs) if isinstance(dirs, tuple) else dirs, "controller.directions"),
-                saturation=Saturation(c.saturation), step_bound=bound, line_search=search,
-            )
-        if kind == "whole-space":
-            return WholeSpaceController(nav, np.asarray(c.u_max), c.a, Shaping(c.shaping),
-                                        Saturation(c.saturation), step_bound=bound,
-                                        line_search=search)
-        raise ScenarioError(f"controller must be one of {', '.join(CONTROLLERS)}, got {kind!r}")
+        return _law(self.controller, kind, nav, physics_directions, bound)
 
     def error_model(self) -> PaperError:
         """The Section IV error model with the configured constants."""
@@ -205,16 +189,7 @@ class MultiScenario:
         Raises:
             ScenarioError: ``kind`` is not one of :data:`CONTROLLERS`.
         """
-        nav = nav or self.navigation_function()
-        c = self.controller
-        search = LineSearch(c.dt) if c.line_search else None
-        if kind == "favoured":
-            return FavouredController(nav, np.asarray(c.u_max), c.a, Argmax(c.argmax),
-                                           Shaping(c.shaping), line_search=search)
-        if kind == "whole-space":
-            return WholeSpaceController(nav, np.asarray(c.u_max), c.a, Shaping(c.shaping),
-                                             line_search=search)
-        raise ScenarioError(f"controller must be one of {', '.join(CONTROLLERS)}, got {kind!r}")
+        return _law(self.controller, kind, nav or self.navigation_function(), None, None)
 
     def error_model(self) -> PaperError:
         """The Section IV error model with the configured constants (the same for each robot)."""
@@ -222,6 +197,31 @@ class MultiScenario:
         return PaperError(
             np.asarray(self.controller.u_max), e.c_fav, e.c_mix, e.floor, Spread(e.spread)
         )
+
+
+def _law(c: ControllerSettings, kind: str, nav: Any, physics_directions: HalfDirections | None,
+         bound: StepBound | None) -> FavouredController | WholeSpaceController:
+    """The law ``kind`` of the ``[controller]`` settings, for one robot or a team alike.
+
+    ``physics_directions`` is the set ``directions = "physics"`` names (the physics layer's
+    shipped favoured set); without it that keyword is refused.
+    """
+    search = LineSearch(c.dt) if c.line_search else None
+    if kind == "favoured":
+        dirs = c.directions
+        if dirs == PHYSICS and physics_directions is not None:
+            dirs = physics_directions
+        return FavouredController(
+            nav, np.asarray(c.u_max), c.a, Argmax(c.argmax), Shaping(c.shaping),
+            directions=half_directions(
+                list(dirs) if isinstance(dirs, tuple) else dirs, "controller.directions"),
+            saturation=Saturation(c.saturation), step_bound=bound, line_search=search,
+        )
+    if kind == "whole-space":
+        return WholeSpaceController(nav, np.asarray(c.u_max), c.a, Shaping(c.shaping),
+                                    Saturation(c.saturation), step_bound=bound,
+                                    line_search=search)
+    raise ScenarioError(f"controller must be one of {', '.join(CONTROLLERS)}, got {kind!r}")
 
 
 def _checked(scen: Scenario | MultiScenario, start: np.ndarray,
@@ -369,12 +369,10 @@ def multi_scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
         raise ScenarioError("navigation.kind = \"transformation\" is for one robot: this "
                             "package has no navigation transformation of the 2N-dimensional "
                             "team configuration space; give kind = \"rimon-koditschek\"")
-    if scen.controller.directions != "axes":
-        raise ScenarioError("controller.directions must be \"axes\" with several robots (the "
-                            "central law moves each robot along its body axes, eq. (5))")
-    if scen.controller.saturation != "own":
-        raise ScenarioError("controller.saturation must be \"own\" with several robots (the "
-                            "central laws saturate as the paper's)")
+    if scen.controller.directions == PHYSICS:
+        raise ScenarioError("controller.directions = \"physics\" is one robot's (the favoured "
+                            "set of its preset's shipped whole-space map); a team takes one set "
+                            "for every robot: give \"axes\" or a list of directions")
     # Build the objects once so every setting is checked here, at the boundary.
     nav = scen.with_k(_stand_in_k(scen))
     for kind in CONTROLLERS:

@@ -163,9 +163,46 @@ BAD = {
         + robots_toml(*GOOD), "not both"),
     "robots not an array of tables": ("robots = [1, 2]\n", "array of tables [[robots]]"),
     "no robots": ("robots = []\n", "at least one [[robots]]"),
-    "favoured directions": (robots_toml(*GOOD) + '\n[controller]\ndirections = "physics"\n',
-                            "controller.directions must be \"axes\""),
+    "the physics' favoured set": (
+        robots_toml(*GOOD) + '\n[controller]\ndirections = "physics"\n',
+        "controller.directions = \"physics\" is one robot's"),
 }
+
+
+def test_a_team_takes_the_one_robots_directions_and_saturation():
+    """``directions`` (a set) and ``saturation`` mean for a team what they mean for one robot.
+
+    Each robot's favoured command lies along one direction of the set (cone directions give
+    two or three non-zero components, which the axes never do), and the hard clip lets a
+    robot far from its goal ask its full speed along that direction, which eq. (5)'s
+    ``x / (a + x)`` never reaches (Corollary 1: strictly below u_max).
+    """
+    dirs = "[[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1], [1, 1, 0]]"
+    text = WORLD + robots_toml(*GOOD) + f'\n[controller]\ndirections = {dirs}\n'
+    own = multi_scenario_from_dict(read_toml_text(text))
+    clip = multi_scenario_from_dict(read_toml_text(text + 'saturation = "clip"\na = 1e-6\n'))
+    q = own.starts[None]
+    for scen in (own, clip):
+        fav = scen.make_multi_controller("favoured", scen.with_k(4.0))
+        assert len(fav.directions.vectors) == 7 and fav.table.u_max.shape == (2, 7)
+        u, k = fav.commands(q)
+        n_k = fav.table.normals[k[0]]  # (2, 3): each robot's chosen direction
+        # u_i is a multiple of its chosen normal (exactly zero where the normal is)
+        assert np.all((u[0] == 0) == (n_k == 0))
+    # Clipped, a robot far from its goal (|p_k| >> a) asks u_k^max along n_k, to rounding.
+    speed = np.max(np.abs(u[0]) / np.where(n_k == 0, 1.0, np.abs(n_k)), axis=1)
+    np.testing.assert_allclose(speed, fav.table.u_max[[0, 1], k[0]], rtol=4 * np.finfo(float).eps)
+    own_fav = own.make_multi_controller("favoured", own.with_k(4.0))
+    assert np.all(np.max(np.abs(own_fav.commands(q)[0][0]), axis=1)
+                  < own_fav.table.u_max[[0, 1], own_fav.commands(q)[1][0]])
+    assert clip.make_multi_controller("whole-space", clip.with_k(4.0)).saturation.value == "clip"
+
+
+def read_toml_text(text):
+    """Parsed TOML of a scenario text."""
+    import tomllib
+
+    return tomllib.loads(text)
 
 
 @pytest.mark.parametrize("case", sorted(BAD))
