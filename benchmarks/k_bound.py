@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers import load_multi_scenario, load_scenario, simulate, simulate_multi
+from controllers import load_scenario, simulate, simulate_multi
 from controllers.grid_check import check_k, plane_grid
 from controllers.navcheck import start_requests
 from controllers.scenario import k_bound
@@ -48,14 +48,14 @@ def main() -> None:
                          q0=s2.start, dt=s2.controller.dt, t_end=10.0, seed=0)
             print(f"| short | {shaping} | {k:g} | {ok} | {fr:.3g} | {r.collided} | "
                   f"{r.final_distance_m:.3g} |", flush=True)
-    team = load_multi_scenario(ROOT / "swap3.toml")
+    team = load_scenario(ROOT / "swap3.toml")
     print(f"\nswap3.toml: bound {k_bound(team):.4g}")
     print("| scenario | k | check (start converged) | collided | largest final distance (m) |")
     print("|---|---|---|---|---|")
     for k in (float(x) for x in args.team_ks.split(",")):
         nav = team.with_k(k)
         c = check_k_multi(nav, starts=team.starts[None])
-        r = simulate_multi(nav, team.make_multi_controller("favoured", nav), team.error_model(),
+        r = simulate_multi(nav, team.make_controller("favoured", nav), team.error_model(),
                            q0=team.starts, dt=team.controller.dt, t_end=20.0, seed=0)
         far = max(x["final_distance_m"] for x in r.summary()["robots"])
         print(f"| swap3 | {k:g} | {c.ok and bool(c.starts_converged[0])} | {r.any_collided} | "

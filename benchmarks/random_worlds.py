@@ -37,7 +37,6 @@ from controllers import (  # noqa: E402
     CONTROLLERS,
     K_LADDER,
     ScenarioError,
-    multi_scenario_from_dict,
     scenario_from_dict,
     simulate,
     simulate_multi,
@@ -56,13 +55,13 @@ def _scenario(seed: int, team: bool, settings: str):
         data["navigation"] = {"defaults": "paper"}
     elif settings.startswith("transformation"):
         data["navigation"] = {"kind": "transformation"}
-    return (multi_scenario_from_dict if team else scenario_from_dict)(data, name=str(seed))
+    return scenario_from_dict(data, name=str(seed))
 
 
 def _run(scen, nav, law: str, team: bool, bounded: bool = True) -> dict:
     c = scen.controller
     if team:
-        r = simulate_multi(nav, scen.make_multi_controller(law, nav), scen.error_model(),
+        r = simulate_multi(nav, scen.make_controller(law, nav), scen.error_model(),
                            q0=scen.starts, dt=c.dt, t_end=scen.simulation.t_end, seed=0)
         times = r.time_to_100um_s
         t100 = None if any(t is None for t in times) else max(times)

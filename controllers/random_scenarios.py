@@ -3,7 +3,7 @@
 No ``[navigation]`` or ``[controller]`` table: every setting is the default. The generator is
 seeded (``numpy.random.default_rng(seed)`` is its only source of randomness) and returns the
 parsed-TOML dict that :func:`controllers.scenario_from_dict` (one robot) or
-:func:`controllers.multi_scenario_from_dict` (``[[robots]]``) reads.
+:func:`controllers.scenario_from_dict` (``[[robots]]``) reads.
 """
 
 from __future__ import annotations

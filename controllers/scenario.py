@@ -55,31 +55,88 @@ from controllers.world import SphereWorld
 
 
 @dataclass(frozen=True)
-class Scenario:
-    """A validated scenario.
+class Robot:
+    """One robot of a scenario: its disc and its start and goal poses, free in the world.
 
     Attributes:
-        world: The sphere world.
+        radius: Disc radius (m).
         start: Start pose ``(3,)`` (m, m, rad).
         goal: Goal pose ``(3,)`` (m, m, rad).
-        navigation: Navigation settings.
+    """
+
+    radius: float
+    start: np.ndarray
+    goal: np.ndarray
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario of N >= 1 robots under one central controller.
+
+    A ``[robot]`` table is a team of one, as is a single ``[[robots]]`` table: one robot runs
+    through its sphere world (:class:`~controllers.world.SphereWorld`) and
+    :class:`~controllers.navigation.NavigationFunction`, bit for bit as it always has; a team
+    of N >= 2 through its shared world (:class:`~controllers.team_world.MultiRobotWorld`) and
+    :class:`~controllers.navigation.TeamNavigationFunction`. The settings tables apply to every
+    robot (one ``u_max``, ``a``, shaping and control period for the team, one error model).
+
+    Attributes:
+        world: One robot's sphere world, or the world the team shares (its radii the robots').
+        robots: The robots, in table order.
+        navigation: Navigation settings (k and heading length for every robot).
         controller: Controller settings.
         simulation: Simulation settings.
         error: Error-model settings.
         name: A label (the file stem).
     """
 
-    world: SphereWorld
-    start: np.ndarray
-    goal: np.ndarray
+    world: SphereWorld | MultiRobotWorld
+    robots: tuple[Robot, ...]
     navigation: NavigationSettings = field(default_factory=NavigationSettings)
     controller: ControllerSettings = field(default_factory=ControllerSettings)
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     error: ErrorSettings = field(default_factory=ErrorSettings)
     name: str = "scenario"
 
-    def navigation_function(self) -> NavigationFunction:
-        """The navigation function for this world and goal.
+    @property
+    def n_robots(self) -> int:
+        """Number of robots N."""
+        return len(self.robots)
+
+    @property
+    def is_team(self) -> bool:
+        """True for N >= 2 robots (a team of one runs as one robot)."""
+        return self.n_robots > 1
+
+    @property
+    def starts(self) -> np.ndarray:
+        """Start poses ``(N, 3)`` (m, m, rad)."""
+        return np.stack([r.start for r in self.robots])
+
+    @property
+    def goals(self) -> np.ndarray:
+        """Goal poses ``(N, 3)`` (m, m, rad)."""
+        return np.stack([r.goal for r in self.robots])
+
+    @property
+    def start(self) -> np.ndarray:
+        """One robot's start ``(3,)``; a team's is :attr:`starts`."""
+        return self._one().start
+
+    @property
+    def goal(self) -> np.ndarray:
+        """One robot's goal ``(3,)``; a team's is :attr:`goals`."""
+        return self._one().goal
+
+    def _one(self) -> Robot:
+        if self.is_team:
+            raise ScenarioError(f"scenario {self.name!r} has {self.n_robots} robots: read its "
+                                f"starts and goals, not one start and goal")
+        return self.robots[0]
+
+    def navigation_function(self) -> NavigationFunction | TransformationNavigation | \
+            TeamNavigationFunction:
+        """The navigation function for this world and the goals.
 
         With a given k, that k (unchecked: :meth:`checked_navigation` checks it); with
         ``k = "auto"``, the k the check picks.
@@ -91,32 +148,39 @@ class Scenario:
         return self.with_k(float(self.navigation.k))
 
     def transformation(self) -> TransformationNavigation:
-        """The k-free function of this world and goal (``kind = "transformation"``)."""
+        """One robot's k-free function (``kind = "transformation"``; a team has none)."""
         return TransformationNavigation(self.world, self.goal, self.navigation.heading_length)
 
-    def with_k(self, k: float) -> NavigationFunction:
-        """The Rimon-Koditschek function of this world and goal with exponent ``k``."""
+    def with_k(self, k: float) -> NavigationFunction | TeamNavigationFunction:
+        """The Rimon-Koditschek function of this world and the goals with exponent ``k``."""
+        if self.is_team:
+            return TeamNavigationFunction(self.world, self.goals, k,
+                                          self.navigation.heading_length)
         return NavigationFunction(self.world, self.goal, k, self.navigation.heading_length)
 
-    def checked_navigation(self) -> tuple[NavigationFunction, NavigationCheck]:
+    def checked_navigation(self) -> tuple[Any, NavigationCheck]:
         """The function a run uses and its verdict, checked once per scenario object.
 
         Raises:
             ScenarioError: A given k leaves a spurious minimum (one line naming the smallest
                 k that passes); see :func:`controllers.navcheck.resolve_k`.
         """
-        return _checked(self, self.start, lambda nav: {
-            kind: (lambda kind=kind: self.make_controller(kind, nav, physics_directions=axes()))
+        stand_in = None if self.is_team else axes()
+        return _checked(self, self.starts if self.is_team else self.start, lambda nav: {
+            kind: (lambda kind=kind: self.make_controller(kind, nav,
+                                                          physics_directions=stand_in))
             for kind in CONTROLLERS})
 
     def make_controller(
-        self, kind: str, nav: NavigationFunction | TransformationNavigation | None = None, *,
-        physics_directions: HalfDirections | None = None,
+        self, kind: str, nav: Any = None, *, physics_directions: HalfDirections | None = None,
     ) -> FavouredController | WholeSpaceController:
         """The law ``"favoured"`` or ``"whole-space"`` with the configured limits.
 
         ``physics_directions`` is the set ``directions = "physics"`` names (the physics layer's
         shipped favoured set); without it that keyword is refused.
+
+        Raises:
+            ScenarioError: ``kind`` is not one of :data:`CONTROLLERS`.
         """
         nav = nav or self.navigation_function()
         # The transformation's barrier is thinner than a step: its sampled law is bounded by
@@ -124,72 +188,6 @@ class Scenario:
         bound = StepBound(self.world, self.controller.dt, self.error_model()) \
             if isinstance(nav, TransformationNavigation) else None
         return _law(self.controller, kind, nav, physics_directions, bound)
-
-    def error_model(self) -> PaperError:
-        """The Section IV error model with the configured constants."""
-        e = self.error
-        return PaperError(
-            np.asarray(self.controller.u_max), e.c_fav, e.c_mix, e.floor, Spread(e.spread)
-        )
-
-
-@dataclass(frozen=True)
-class MultiScenario:
-    """A validated scenario of several robots (``[[robots]]``), one central controller.
-
-    The settings tables are those of :class:`Scenario` and apply to every robot (one ``u_max``,
-    ``a``, shaping and control period for the team, one error model).
-
-    Attributes:
-        world: The world shared by the robots (its radii are the robots').
-        starts: Start poses ``(N, 3)`` (m, m, rad), a free configuration.
-        goals: Goal poses ``(N, 3)`` (m, m, rad), a free configuration.
-        navigation: Navigation settings (k and heading length for every robot).
-        controller: Controller settings.
-        simulation: Simulation settings.
-        error: Error-model settings.
-        name: A label (the file stem).
-    """
-
-    world: MultiRobotWorld
-    starts: np.ndarray
-    goals: np.ndarray
-    navigation: NavigationSettings = field(default_factory=NavigationSettings)
-    controller: ControllerSettings = field(default_factory=ControllerSettings)
-    simulation: SimulationSettings = field(default_factory=SimulationSettings)
-    error: ErrorSettings = field(default_factory=ErrorSettings)
-    name: str = "scenario"
-
-    @property
-    def n_robots(self) -> int:
-        """Number of robots N."""
-        return self.world.n_robots
-
-    def navigation_function(self) -> TeamNavigationFunction:
-        """The multi-robot navigation function for these goals (as :class:`Scenario`'s)."""
-        if self.navigation.k == AUTO:
-            return self.checked_navigation()[0]
-        return self.with_k(float(self.navigation.k))
-
-    def with_k(self, k: float) -> TeamNavigationFunction:
-        """The multi-robot function for these goals with exponent ``k``."""
-        return TeamNavigationFunction(self.world, self.goals, k, self.navigation.heading_length)
-
-    def checked_navigation(self) -> tuple[TeamNavigationFunction, NavigationCheck]:
-        """The function a run uses and its verdict (``check_k_multi`` with the run's start)."""
-        return _checked(self, self.starts, lambda nav: {
-            kind: (lambda kind=kind: self.make_multi_controller(kind, nav))
-            for kind in CONTROLLERS})
-
-    def make_multi_controller(
-        self, kind: str, nav: TeamNavigationFunction | None = None
-    ) -> FavouredController | WholeSpaceController:
-        """The central law ``"favoured"`` or ``"whole-space"`` with the configured limits.
-
-        Raises:
-            ScenarioError: ``kind`` is not one of :data:`CONTROLLERS`.
-        """
-        return _law(self.controller, kind, nav or self.navigation_function(), None, None)
 
     def error_model(self) -> PaperError:
         """The Section IV error model with the configured constants (the same for each robot)."""
@@ -224,7 +222,7 @@ def _law(c: ControllerSettings, kind: str, nav: Any, physics_directions: HalfDir
     raise ScenarioError(f"controller must be one of {', '.join(CONTROLLERS)}, got {kind!r}")
 
 
-def _checked(scen: Scenario | MultiScenario, start: np.ndarray,
+def _checked(scen: Scenario, start: np.ndarray,
              laws: Any) -> tuple[Any, NavigationCheck]:
     """:meth:`Scenario.checked_navigation`: resolve and check once, kept on the object."""
     cached = scen.__dict__.get("_checked_navigation")
@@ -255,16 +253,22 @@ TABLES = ("workspace", "obstacles", "robot", "robots", "navigation", "controller
 scenario loads without ``stickslip_mj``; the physics layer names its own tables and the tables
 neither layer reads are refused there (``stickslip_mj.closed_loop.scenario``).
 
-``[robot]`` makes a :class:`Scenario`, ``[[robots]]`` (one table per robot) a
-:class:`MultiScenario`; a file gives one of the two (:func:`is_multi`)."""
+``[robot]`` (one robot) or ``[[robots]]`` (one table per robot) make a :class:`Scenario`; a
+file gives one of the two."""
 
 ROBOT_KEYS = ("radius", "start", "goal")
 """The keys of ``[robot]`` and of each ``[[robots]]`` table this half reads."""
 
 
 def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
-                       extensions: tuple[str, ...] | None = None) -> Scenario:
-    """Build and validate a :class:`Scenario` from parsed TOML.
+                       extensions: tuple[str, ...] | None = None,
+                       robot_keys: tuple[str, ...] | None = None) -> Scenario:
+    """Build and validate a :class:`Scenario` from parsed TOML: ``[robot]`` or ``[[robots]]``.
+
+    ``[robot]`` (or each ``[[robots]]`` table) gives ``radius`` (m), ``start`` and ``goal``
+    ``[x, y, theta]`` (m, m, rad). A team's world and poses are validated by
+    :class:`~controllers.MultiRobotWorld` (overlapping or coincident starts or goals, a pose
+    that is not free, robots that cannot fit).
 
     Args:
         data: The parsed TOML.
@@ -273,32 +277,36 @@ def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
             ``[physics]``, ``[camera]``, ``[estimator]``): skipped here, and every other unknown
             table refused. None (the default, this package alone): every table it does not
             read is passed over (:data:`TABLES`).
+        robot_keys: Further keys of each ``[[robots]]`` table a caller reads itself (e.g. the
+            physics' ``preset`` and ``seed``): skipped here, every other key refused. None (the
+            default, alone): the keys it does not read are passed over.
 
     Raises:
         ScenarioError: One line naming the first missing, unknown or invalid element.
     """
     _check_tables(data, extensions)
-    if "robots" in data:
-        robots = data["robots"]
-        if not (isinstance(robots, list) and robots and all(isinstance(r, dict) for r in robots)):
-            raise ScenarioError(f"robots = {str(robots)[:40]} is not an array of [[robots]] "
-                                f"tables; here give one [robot] table")
-        raise ScenarioError("this scenario has several robots ([[robots]]); here give one "
-                            "[robot] (stickslip navigate runs several)")
+    if "robot" in data and "robots" in data:
+        raise ScenarioError("give either [robot] (one robot) or [[robots]] (several), not both")
     table(data, "workspace", True)  # a missing [workspace] is named before [robot]
-    robot = only_keys(table(data, "robot", True), ROBOT_KEYS, "robot")
-    workspace, discs = workspace_and_obstacles(data)
-    world = SphereWorld(workspace, discs, number(robot, "radius", "robot"))
-    start = world.check_pose(vector(robot, "start", "robot", 3), "robot.start")
-    goal = world.check_pose(vector(robot, "goal", "robot", 3), "robot.goal")
-    scen = Scenario(
-        world=world,
-        start=start,
-        goal=goal,
-        **_settings(data),
-        name=name,
-    )
+    if "robots" in data:
+        world, robots = _team(data, robot_keys)
+    else:
+        robot = only_keys(table(data, "robot", True), ROBOT_KEYS, "robot")
+        workspace, discs = workspace_and_obstacles(data)
+        world = SphereWorld(workspace, discs, number(robot, "radius", "robot"))
+        robots = (Robot(world.robot_radius,
+                        world.check_pose(vector(robot, "start", "robot", 3), "robot.start"),
+                        world.check_pose(vector(robot, "goal", "robot", 3), "robot.goal")),)
+    scen = Scenario(world=world, robots=robots, **_settings(data), name=name)
     _check_settings(scen, world.free_radius)
+    if scen.is_team and scen.navigation.kind == TRANSFORMATION:
+        raise ScenarioError("navigation.kind = \"transformation\" is for one robot: this "
+                            "package has no navigation transformation of the 2N-dimensional "
+                            "team configuration space; give kind = \"rimon-koditschek\"")
+    if scen.is_team and scen.controller.directions == PHYSICS:
+        raise ScenarioError("controller.directions = \"physics\" is one robot's (the favoured "
+                            "set of its preset's shipped whole-space map); a team takes one set "
+                            "for every robot: give \"axes\" or a list of directions")
     # Build the objects once so every setting is checked here, at the boundary. The physics'
     # favoured set is not known here (stickslip_mj resolves and checks it); the axes stand in.
     nav = scen.transformation() if scen.navigation.kind == TRANSFORMATION else \
@@ -310,37 +318,9 @@ def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
     return scen
 
 
-def is_multi(data: dict[str, Any]) -> bool:
-    """True if parsed TOML describes several robots (a ``[[robots]]`` array of tables)."""
-    return isinstance(data, dict) and "robots" in data
-
-
-def multi_scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
-                             extensions: tuple[str, ...] | None = None,
-                             robot_keys: tuple[str, ...] | None = None) -> MultiScenario:
-    """Build and validate a :class:`MultiScenario` from parsed TOML with ``[[robots]]``.
-
-    Each ``[[robots]]`` table gives ``radius`` (m), ``start`` and ``goal`` ``[x, y, theta]``
-    (m, m, rad); the world and the poses are validated by
-    :class:`~controllers.MultiRobotWorld` (overlapping or coincident starts or goals, a pose
-    that is not free, robots that cannot fit).
-
-    Args:
-        data: The parsed TOML.
-        name: A label.
-        extensions: Further tables a caller reads and validates itself (see
-            :func:`scenario_from_dict`).
-        robot_keys: Further keys of each ``[[robots]]`` table a caller reads itself (e.g. the
-            physics' ``preset`` and ``seed``): skipped here, every other key refused. None (the
-            default, alone): the keys it does not read are passed over.
-
-    Raises:
-        ScenarioError: One line naming the first missing, unknown or invalid element.
-    """
-    _check_tables(data, extensions)
-    if "robot" in data:
-        raise ScenarioError("give either [robot] (one robot) or [[robots]] (several), not both")
-    table(data, "workspace", True)
+def _team(data: dict[str, Any], robot_keys: tuple[str, ...] | None
+          ) -> tuple[SphereWorld | MultiRobotWorld, tuple[Robot, ...]]:
+    """The ``[[robots]]`` tables: the world and the robots (one table: one robot's world)."""
     robots = data["robots"]
     if not isinstance(robots, list) or not all(isinstance(r, dict) for r in robots):
         raise ScenarioError("robots must be an array of tables [[robots]]")
@@ -356,32 +336,14 @@ def multi_scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
     starts = [vector(r, "start", f"robots[{i}]", 3) for i, r in enumerate(robots)]
     goals = [vector(r, "goal", f"robots[{i}]", 3) for i, r in enumerate(robots)]
     workspace, discs = workspace_and_obstacles(data)
-    world = MultiRobotWorld(workspace, discs, radii)
-    scen = MultiScenario(
-        world=world,
-        starts=world.check_configuration(starts, "start"),
-        goals=world.check_configuration(goals, "goal"),
-        **_settings(data),
-        name=name,
-    )
-    _check_settings(scen, world.free_radius)
-    if scen.navigation.kind == TRANSFORMATION:
-        raise ScenarioError("navigation.kind = \"transformation\" is for one robot: this "
-                            "package has no navigation transformation of the 2N-dimensional "
-                            "team configuration space; give kind = \"rimon-koditschek\"")
-    if scen.controller.directions == PHYSICS:
-        raise ScenarioError("controller.directions = \"physics\" is one robot's (the favoured "
-                            "set of its preset's shipped whole-space map); a team takes one set "
-                            "for every robot: give \"axes\" or a list of directions")
-    # Build the objects once so every setting is checked here, at the boundary.
-    nav = scen.with_k(_stand_in_k(scen))
-    for kind in CONTROLLERS:
-        scen.make_multi_controller(kind, nav)
-    scen.error_model()
-    return scen
+    team = MultiRobotWorld(workspace, discs, radii)
+    starts = team.check_configuration(starts, "start")
+    goals = team.check_configuration(goals, "goal")
+    world = team.worlds[0] if len(radii) == 1 else team
+    return world, tuple(Robot(r, s, g) for r, s, g in zip(team.radii, starts, goals, strict=True))
 
 
-def _stand_in_k(scen: Scenario | MultiScenario) -> float:
+def _stand_in_k(scen: Scenario) -> float:
     """The k the load-time validation builds with (the check picks ``"auto"``'s at run time)."""
     return 4.0 if scen.navigation.k == AUTO else float(scen.navigation.k)
 
@@ -421,7 +383,7 @@ def _settings(data: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def _check_settings(scen: Scenario | MultiScenario, free_radius: float) -> None:
+def _check_settings(scen: Scenario, free_radius: float) -> None:
     """The ranges of the settings tables shared by one and several robots."""
     if scen.navigation.kind not in NAVIGATION_KINDS:
         raise ScenarioError(f"navigation.kind must be one of {', '.join(NAVIGATION_KINDS)}, got "
@@ -459,7 +421,7 @@ def _check_settings(scen: Scenario | MultiScenario, free_radius: float) -> None:
         check_k_bound(scen.navigation.k, *_bound_terms(scen))
 
 
-def _bound_terms(scen: Scenario | MultiScenario) -> tuple[float, Any, Any, float]:
+def _bound_terms(scen: Scenario) -> tuple[float, Any, Any, float]:
     """What k's bound depends on: rho, the heading lengths, u_max and the control period."""
     nav = scen.with_k(1.0)
     lengths = nav.heading_lengths if isinstance(nav, TeamNavigationFunction) else \
@@ -467,7 +429,7 @@ def _bound_terms(scen: Scenario | MultiScenario) -> tuple[float, Any, Any, float
     return scen.world.free_radius, lengths, scen.controller.u_max, scen.controller.dt
 
 
-def k_bound(scen: Scenario | MultiScenario) -> float:
+def k_bound(scen: Scenario) -> float:
     """The largest k this scenario's law can move with (:func:`controllers.navcheck.k_max`)."""
     return k_max(*_bound_terms(scen))
 
@@ -479,18 +441,3 @@ def load_scenario(path: str | Path, *, extensions: tuple[str, ...] | None = None
         ScenarioError: Missing or unreadable file, bad TOML, or an invalid world or setting.
     """
     return scenario_from_dict(read_toml(path), name=Path(path).stem, extensions=extensions)
-
-
-def load_multi_scenario(path: str | Path, *,
-                        extensions: tuple[str, ...] | None = None) -> MultiScenario:
-    """Read and validate a scenario TOML file of several robots (:func:`multi_scenario_from_dict`).
-
-    Raises:
-        ScenarioError: Missing or unreadable file, bad TOML, no ``[[robots]]``, or an invalid
-            world, pose or setting.
-    """
-    data = read_toml(path)
-    if not is_multi(data):
-        raise ScenarioError(f"scenario {str(path)!r} has no [[robots]] tables; it is a "
-                            f"one-robot scenario")
-    return multi_scenario_from_dict(data, name=Path(path).stem, extensions=extensions)

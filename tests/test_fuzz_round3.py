@@ -17,8 +17,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 from test_fuzz import ROOT, WouldRun, _would_run, fuzz
 
-from controllers import ScenarioError, load_multi_scenario, load_scenario, scenario_from_dict
-from controllers.scenario import k_bound, multi_scenario_from_dict, read_toml
+from controllers import ScenarioError, load_scenario, scenario_from_dict
+from controllers.scenario import k_bound, read_toml
 from stickslip_mj import cli
 from stickslip_mj.closed_loop.logs import VERSION, read_kinematic_log, write_kinematic_log
 from stickslip_mj.commands import _cost
@@ -30,7 +30,7 @@ from stickslip_mj.sweep import parse_scheduler
 SHORT = read_toml(ROOT / "scenarios" / "short.toml")
 SWAP3 = read_toml(ROOT / "scenarios" / "swap3.toml")
 BOUNDS = {"short": k_bound(load_scenario(ROOT / "scenarios" / "short.toml")),
-          "swap3": k_bound(load_multi_scenario(ROOT / "scenarios" / "swap3.toml"))}
+          "swap3": k_bound(load_scenario(ROOT / "scenarios" / "swap3.toml"))}
 K_EDGES = [1.0, 1 + 1e-12, 4.0, 50.0, 229.9, 230.0, 230.1, 239.999, 240.0, 240.001, 256.0,
            512.0, 1e6, 1e300, 1.7e308, math.nextafter(240.0, math.inf)]
 
@@ -41,7 +41,7 @@ def test_k_is_refused_exactly_above_its_bound(k, team):
     name = "swap3" if team else "short"
     data = {**(SWAP3 if team else SHORT)}
     data["navigation"] = dict(data["navigation"], k=k)
-    load = multi_scenario_from_dict if team else scenario_from_dict
+    load = scenario_from_dict
     if k <= BOUNDS[name]:
         assert load(data).navigation.k == k
         return

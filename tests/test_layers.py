@@ -91,10 +91,9 @@ def test_controllers_alone_load_every_shipped_scenario(tmp_path):
         "        if name.split('.')[0] in ('mujoco', 'stickslip_mj'):\n"
         "            raise ImportError(f'{name} is blocked')\n"
         "sys.meta_path.insert(0, Block())\n"
-        "from controllers.scenario import is_multi, load_multi_scenario, load_scenario, read_toml\n"
+        "from controllers.scenario import load_scenario\n"
         "for f in sorted(pathlib.Path(sys.argv[1]).glob('*.toml')):\n"
-        "    multi = is_multi(read_toml(f))\n"
-        "    s = (load_multi_scenario if multi else load_scenario)(f)\n"
+        "    s = load_scenario(f)\n"
         "    print(f.name, type(s).__name__)\n"
         "assert 'mujoco' not in sys.modules and 'stickslip_mj' not in sys.modules\n")
     out = subprocess.run([sys.executable, str(script), str(ROOT / "scenarios")], cwd=ROOT,

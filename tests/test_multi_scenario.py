@@ -8,21 +8,16 @@ import pytest
 
 from controllers import (
     FavouredController,
-    MultiScenario,
     Scenario,
     ScenarioError,
     WholeSpaceController,
-    load_multi_scenario,
-    multi_scenario_from_dict,
     read_toml,
     scenario_from_dict,
 )
 from stickslip_mj.cli import main
 from stickslip_mj.closed_loop.scenario import (
-    PhysicsMultiScenario,
     PhysicsScenario,
     RobotPhysics,
-    load_any_scenario,
     load_scenario,
 )
 
@@ -67,62 +62,81 @@ def write(tmp_path, text, name="multi.toml"):
 
 
 def test_shipped_swap3_and_micron5_parse_on_both_halves():
-    swap = load_multi_scenario(SWAP3)
-    assert isinstance(swap, MultiScenario) and swap.n_robots == 3 and swap.name == "swap3"
+    swap = scenario_from_dict(read_toml(SWAP3), name="swap3")
+    assert isinstance(swap, Scenario) and swap.is_team and swap.n_robots == 3
     assert swap.world.radii == (0.014,) * 3 and swap.navigation.k == 3.0
     assert swap.controller.shaping == "log"
     # Each robot goes to the opposite point of the ring; robot 0's start is 1 mm off it, which
     # breaks the mirror symmetry about x = 0 that stalls the exact layout (docs/navigation.md).
     np.testing.assert_allclose(swap.goals[1:, :2], -swap.starts[1:, :2])
     assert swap.starts[0, 0] == 0.001 and swap.goals[0, 0] == 0.0
-    micron = load_multi_scenario(MICRON5)
+    micron = scenario_from_dict(read_toml(MICRON5))
     assert micron.n_robots == 5 and micron.world.radii == (0.0085,) * 5
     # The goals are the starts' places, two along (robot 0's start moved 1 mm off the ring).
     np.testing.assert_allclose(micron.goals[:, :2], np.roll(micron.starts, -2, axis=0)[:, :2],
                                atol=0.001 + 1e-12)
-    phys = load_any_scenario("swap3")
-    assert isinstance(phys, PhysicsMultiScenario)
-    assert phys.robots == (RobotPhysics("as-built", None),) * 3
+    phys = load_scenario("swap3", teams=True)
+    assert isinstance(phys, PhysicsScenario) and phys.name == "swap3"
+    assert phys.robot_physics == (RobotPhysics("as-built", None),) * 3
     np.testing.assert_array_equal(phys.starts, swap.starts)
 
 
 def test_controllers_are_built_from_the_shared_settings():
-    scen = load_multi_scenario(SWAP3)
+    scen = scenario_from_dict(read_toml(SWAP3))
     nav = scen.navigation_function()
-    fav = scen.make_multi_controller("favoured", nav)
-    ws = scen.make_multi_controller("whole-space", nav)
+    fav = scen.make_controller("favoured", nav)
+    ws = scen.make_controller("whole-space", nav)
     assert isinstance(fav, FavouredController) and isinstance(ws, WholeSpaceController)
     np.testing.assert_array_equal(fav.u_max, np.tile(scen.controller.u_max, (3, 1)))
     with pytest.raises(ScenarioError, match="controller must be one of"):
-        scen.make_multi_controller("quantum", nav)
+        scen.make_controller("quantum", nav)
 
 
 def test_per_robot_preset_and_seed_go_to_the_physics(tmp_path):
     text = WORLD + robots_toml(GOOD[0] + ('preset = "as-built"\nseed = 7\n',),
                                GOOD[1] + ('preset = "nominal"\n',))
-    scen = load_any_scenario(write(tmp_path, text))
-    assert scen.robots == (RobotPhysics("as-built", 7), RobotPhysics("nominal", None))
+    scen = load_scenario(write(tmp_path, text), teams=True)
+    assert scen.robot_physics == (RobotPhysics("as-built", 7), RobotPhysics("nominal", None))
     # A build seed draws an as-built robot's imperfections: not the nominal robot's.
     bad = WORLD + robots_toml(GOOD[0] + ('preset = "nominal"\nseed = 7\n',), GOOD[1])
     with pytest.raises(ScenarioError, match=r"robots\[0\]\.seed draws an as-built robot"):
-        load_any_scenario(write(tmp_path, bad))
+        load_scenario(write(tmp_path, bad), teams=True)
     # Alone, the controllers half passes over the keys it does not read; told which keys are
     # its caller's (here none), it refuses every other.
-    alone = multi_scenario_from_dict(read_toml(tmp_path / "multi.toml"))
+    alone = scenario_from_dict(read_toml(tmp_path / "multi.toml"))
     assert alone.world.radii == (GOOD[0][0], GOOD[1][0])
     with pytest.raises(ScenarioError, match=r"unknown key robots\[0\]\.preset"):
-        multi_scenario_from_dict(read_toml(tmp_path / "multi.toml"), robot_keys=())
+        scenario_from_dict(read_toml(tmp_path / "multi.toml"), robot_keys=())
 
 
 def test_single_robot_files_are_unchanged():
-    single = load_any_scenario(SHORT)
-    assert isinstance(single, PhysicsScenario) and repr(single) == repr(load_scenario(SHORT))
+    single = load_scenario(SHORT)
+    assert isinstance(single, PhysicsScenario) and not single.is_team
+    assert repr(single) == repr(load_scenario(SHORT, teams=True))
     assert isinstance(scenario_from_dict(read_toml(SHORT), name="short"), Scenario)
+    # A caller that runs one robot (every command but navigate) refuses a team, one line.
     with pytest.raises(ScenarioError, match="several robots") as err:
         load_scenario(SWAP3)
     assert "\n" not in str(err.value)
-    with pytest.raises(ScenarioError, match="no \\[\\[robots\\]\\]"):
-        load_multi_scenario(SHORT)
+
+
+def test_a_lone_robots_table_is_the_robot_table_bit_for_bit(tmp_path):
+    """One ``[[robots]]`` table is a team of one: the one robot's world, function and run."""
+    from controllers import simulate
+
+    text = SHORT.read_text()
+    assert "[robot]\n" in text
+    lone = load_scenario(write(tmp_path, text.replace("[robot]\n", "[[robots]]\n")),
+                         teams=True)
+    robot = load_scenario(SHORT)
+    assert not lone.is_team and repr(lone.world) == repr(robot.world)
+    runs = []
+    for scen in (lone, robot):
+        nav, _ = scen.checked_navigation()
+        runs.append(simulate(scen.world, nav, scen.make_controller("favoured", nav),
+                             scen.error_model(), q0=scen.start, t_end=0.5, seed=3))
+    for name in ("pose", "u", "error", "direction", "clearance"):
+        np.testing.assert_array_equal(getattr(runs[0], name), getattr(runs[1], name))
 
 
 # -- refusals: one line, exit 2 ----------------------------------------------------------------
@@ -179,11 +193,11 @@ def test_a_team_takes_the_one_robots_directions_and_saturation():
     """
     dirs = "[[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1], [1, 1, 0]]"
     text = WORLD + robots_toml(*GOOD) + f'\n[controller]\ndirections = {dirs}\n'
-    own = multi_scenario_from_dict(read_toml_text(text))
-    clip = multi_scenario_from_dict(read_toml_text(text + 'saturation = "clip"\na = 1e-6\n'))
+    own = scenario_from_dict(read_toml_text(text))
+    clip = scenario_from_dict(read_toml_text(text + 'saturation = "clip"\na = 1e-6\n'))
     q = own.starts[None]
     for scen in (own, clip):
-        fav = scen.make_multi_controller("favoured", scen.with_k(4.0))
+        fav = scen.make_controller("favoured", scen.with_k(4.0))
         assert len(fav.directions.vectors) == 7 and fav.table.u_max.shape == (2, 7)
         u, k = fav.commands(q)
         n_k = fav.table.normals[k[0]]  # (2, 3): each robot's chosen direction
@@ -192,10 +206,10 @@ def test_a_team_takes_the_one_robots_directions_and_saturation():
     # Clipped, a robot far from its goal (|p_k| >> a) asks u_k^max along n_k, to rounding.
     speed = np.max(np.abs(u[0]) / np.where(n_k == 0, 1.0, np.abs(n_k)), axis=1)
     np.testing.assert_allclose(speed, fav.table.u_max[[0, 1], k[0]], rtol=4 * np.finfo(float).eps)
-    own_fav = own.make_multi_controller("favoured", own.with_k(4.0))
+    own_fav = own.make_controller("favoured", own.with_k(4.0))
     assert np.all(np.max(np.abs(own_fav.commands(q)[0][0]), axis=1)
                   < own_fav.table.u_max[[0, 1], own_fav.commands(q)[1][0]])
-    assert clip.make_multi_controller("whole-space", clip.with_k(4.0)).saturation.value == "clip"
+    assert clip.make_controller("whole-space", clip.with_k(4.0)).saturation.value == "clip"
 
 
 def read_toml_text(text):
@@ -289,9 +303,14 @@ def test_one_robot_in_robots_tables_and_the_seed(tmp_path, capsys):
         assert main(["navigate", "--scenario", str(path), "--seed", seed, "--json",
                      "--out", str(tmp_path / out)]) == 0
         runs.append(json.loads(capsys.readouterr().out))
-    assert len(runs[0]["robots"]) == 1 and runs[0]["min_pairwise_clearance_m"] is None
-    assert runs[0]["seed"] == 4 and runs[0]["robots"] == runs[1]["robots"]  # equal seeds
-    assert runs[2]["robots"] != runs[0]["robots"]  # the error draws depend on the seed
+    # A lone [[robots]] table is a team of one: one robot's summary (no per-robot list).
+    assert "robots" not in runs[0] and "min_pairwise_clearance_m" not in runs[0]
+
+    def numbers(run):
+        return [run[k] for k in ("final_distance_m", "final_heading_error_rad", "min_clearance_m")]
+
+    assert runs[0]["seed"] == 4 and numbers(runs[0]) == numbers(runs[1])  # equal seeds
+    assert numbers(runs[2]) != numbers(runs[0])  # the error draws depend on the seed
 
 
 def test_kinematic_human_output(tmp_path, capsys):
@@ -314,9 +333,9 @@ def test_multi_figures_draw_every_robot_in_its_colour_with_its_goal():
     from controllers import simulate_multi
     from stickslip_mj.viz.plots_navigation import multi_navigation_figures, robot_colour
 
-    scen = load_multi_scenario(MICRON5)
+    scen = scenario_from_dict(read_toml(MICRON5))
     nav = scen.navigation_function()
-    res = simulate_multi(nav, scen.make_multi_controller("favoured", nav), None,
+    res = simulate_multi(nav, scen.make_controller("favoured", nav), None,
                          q0=scen.starts, t_end=0.5)
     figs = multi_navigation_figures(scen.world, res, "kinematic_favoured")
     assert set(figs) == {"fig5_trajectories", "fig6_distance", "fig7_actuations"}

@@ -7,7 +7,7 @@ import pytest
 
 from controllers import Disc, SphereWorld
 from stickslip_mj.closed_loop.logs import read_team_log
-from stickslip_mj.closed_loop.scenario import load_any_scenario
+from stickslip_mj.closed_loop.scenario import load_scenario
 from stickslip_mj.closed_loop.team import run_team_physics, save_team
 from stickslip_mj.errors import UserError
 from stickslip_mj.physics.drive import Axis, AxisCommand, Drive
@@ -135,7 +135,7 @@ def test_swap3_on_the_physics_starts_apart_and_records_every_robot(tmp_path):
 
     (The whole run, 20 s of three robots, takes minutes: docs/navigation.md gives it.)
     """
-    scen = load_any_scenario("swap3")
+    scen = load_scenario("swap3", teams=True)
     res = run_team_physics(scen, "favoured", t_end=0.3)
     assert res.n_robots == 3 and not res.any_collided
     start = np.hypot(*(scen.starts[:, :2] - scen.goals[:, :2]).T)
@@ -169,7 +169,7 @@ def test_a_seeded_robot_is_calibrated_on_its_own_build(tmp_path, monkeypatch):
     text = text.replace("goal = [0.034641, 0.020, 0.0]", "goal = [0.034641, 0.020, 0.0]\nseed = 3")
     path = tmp_path / "seeded.toml"
     path.write_text(text)
-    scen = load_any_scenario(path)
+    scen = load_scenario(path, teams=True)
     presets = team.team_presets(scen)
     assert presets == [robot_preset(5), get_preset("as-built"), get_preset("as-built")]
     given = []

@@ -10,7 +10,6 @@ from scipy import optimize
 
 from controllers import ScenarioError, TransformationNavigation, scenario_from_dict
 from controllers.random_scenarios import TEAM, random_scenario
-from controllers.scenario import multi_scenario_from_dict
 from stickslip_mj.cli import main
 
 # derandomize: the same examples every run (tests are deterministic).
@@ -219,4 +218,4 @@ def test_a_team_is_refused_with_the_reason():
     data = random_scenario(0, TEAM)
     data["navigation"] = {"kind": "transformation"}
     with pytest.raises(ScenarioError, match="is for one robot"):
-        multi_scenario_from_dict(data)
+        scenario_from_dict(data)

@@ -20,7 +20,6 @@ from stickslip_mj.closed_loop.logs import CONTROL_LOG, write_control_log
 from stickslip_mj.closed_loop.loop import LoopResult, LoopSettings, Sensing, run_closed_loop
 from stickslip_mj.closed_loop.scenario import (
     LEARNED,
-    PhysicsMultiScenario,
     PhysicsScenario,
     PhysicsSettings,
 )
@@ -106,7 +105,7 @@ def loop_settings(phys: PhysicsSettings, t_end: float | None = None) -> LoopSett
                         record_every=phys.record_every)
 
 
-def checked_navigation(scenario: PhysicsScenario | PhysicsMultiScenario) -> Any:
+def checked_navigation(scenario: PhysicsScenario) -> Any:
     """The scenario's checked navigation function (:meth:`controllers.Scenario.checked_navigation`).
 
     Raises:

@@ -15,8 +15,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from controllers import MultiScenario, Scenario, ScenarioError, is_multi
-from controllers import multi_scenario_from_dict as controllers_multi_scenario
+from controllers import Scenario, ScenarioError
 from controllers import scenario_from_dict as controllers_scenario
 from controllers.toml_tables import read_toml, settings, table
 from stickslip_mj.maps.strategies import DRIVES
@@ -113,27 +112,12 @@ TABLES = ("physics", "camera", "estimator")
 
 
 @dataclass(frozen=True)
-class PhysicsScenario(Scenario):
-    """A validated scenario with the settings of the MuJoCo closed loop.
-
-    Attributes:
-        physics: MuJoCo closed-loop settings.
-        camera: Camera settings.
-        estimator: Estimator settings.
-    """
-
-    physics: PhysicsSettings = field(default_factory=PhysicsSettings)
-    camera: CameraSettings = field(default_factory=CameraSettings)
-    estimator: EstimatorSettings = field(default_factory=EstimatorSettings)
-
-
-@dataclass(frozen=True)
 class RobotPhysics:
-    """A ``[[robots]]`` table's physics keys: that robot's own MuJoCo model.
+    """A robot's own MuJoCo model: its preset and build seed.
 
     Attributes:
         preset: The robot's preset (one of ``PRESET_NAMES``); the scenario's
-            ``physics.preset`` when the table gives none.
+            ``physics.preset`` when its ``[[robots]]`` table gives none (and for ``[robot]``).
         seed: The robot's build seed (an integer >= 0; the as-built robot with its
             imperfections drawn from it, physics.params.robot_preset), or None when the table
             gives none.
@@ -146,38 +130,67 @@ class RobotPhysics:
 ROBOT_KEYS = ("preset", "seed")
 """The keys of each ``[[robots]]`` table this module reads, beside the controllers' ones."""
 
+
 @dataclass(frozen=True)
-class PhysicsMultiScenario(MultiScenario):
-    """A validated scenario of several robots with the settings of the MuJoCo closed loop.
+class PhysicsScenario(Scenario):
+    """A validated scenario of N >= 1 robots with the settings of the MuJoCo closed loop.
 
     ``[physics]``, ``[camera]`` and ``[estimator]`` apply to every robot; each robot's own
-    preset and build seed are in :attr:`robots`. Both models run it; the physics puts every robot
-    in one MuJoCo scene (stickslip_mj.closed_loop.team).
+    preset and build seed are in :attr:`robot_physics`. Both models run it; the physics puts a
+    team's robots in one MuJoCo scene (stickslip_mj.closed_loop.team), one robot in its own
+    model (stickslip_mj.closed_loop.episodes).
 
     Attributes:
         physics: MuJoCo closed-loop settings (shared).
         camera: Camera settings (shared).
         estimator: Estimator settings (shared).
-        robots: Each robot's preset and build seed, in ``[[robots]]`` order.
+        robot_physics: Each robot's preset and build seed, in table order.
     """
 
     physics: PhysicsSettings = field(default_factory=PhysicsSettings)
     camera: CameraSettings = field(default_factory=CameraSettings)
     estimator: EstimatorSettings = field(default_factory=EstimatorSettings)
-    robots: tuple[RobotPhysics, ...] = ()
+    robot_physics: tuple[RobotPhysics, ...] = ()
 
 
-def multi_scenario_from_dict(data: dict[str, Any], *,
-                             name: str = "scenario") -> PhysicsMultiScenario:
-    """Build and validate a :class:`PhysicsMultiScenario` from parsed TOML with ``[[robots]]``.
+def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario",
+                       teams: bool = False) -> PhysicsScenario:
+    """Build and validate a :class:`PhysicsScenario` from parsed TOML.
+
+    Args:
+        data: The parsed TOML.
+        name: A label.
+        teams: Whether the caller runs teams (``stickslip navigate``); otherwise a scenario of
+            several robots is refused, one line.
 
     Raises:
         ScenarioError: One line naming the first missing, unknown or invalid element.
     """
-    base = controllers_multi_scenario(data, name=name, extensions=TABLES, robot_keys=ROBOT_KEYS)
+    base = controllers_scenario(data, name=name, extensions=TABLES, robot_keys=ROBOT_KEYS)
+    if base.is_team and not teams:
+        raise ScenarioError(f"this scenario has several robots ({base.n_robots}, [[robots]]); "
+                            f"here give one [robot] (stickslip navigate runs several)")
     phys = _physics_settings(table(data, "physics", False))
+    scen = PhysicsScenario(
+        **{f.name: getattr(base, f.name) for f in fields(Scenario)},
+        physics=phys,
+        camera=settings(CameraSettings, table(data, "camera", False), "camera"),
+        estimator=settings(EstimatorSettings, table(data, "estimator", False), "estimator"),
+        robot_physics=_robot_physics(data.get("robots"), phys),
+    )
+    _check_ranges(scen)
+    for r in scen.robot_physics:  # each robot's timestep must divide the shared control period
+        _check_timing(dataclasses.replace(scen.physics, preset=r.preset))
+    return scen
+
+
+def _robot_physics(tables: list[dict[str, Any]] | None, phys: PhysicsSettings
+                   ) -> tuple[RobotPhysics, ...]:
+    """Each robot's preset and seed (``[robot]``, no tables: the ``[physics]`` preset)."""
+    if tables is None:  # physics.preset is checked with the other ranges
+        return (RobotPhysics(phys.preset),)
     robots = []
-    for i, tab in enumerate(data["robots"]):
+    for i, tab in enumerate(tables):
         preset = tab.get("preset", phys.preset)
         if not isinstance(preset, str) or preset not in PRESET_NAMES:
             raise ScenarioError(f"robots[{i}].preset must be one of {', '.join(PRESET_NAMES)}, "
@@ -191,34 +204,7 @@ def multi_scenario_from_dict(data: dict[str, Any], *,
                                 f"robots[{i}].preset is {preset!r}; give preset = \"as-built\" "
                                 f"or no seed")
         robots.append(RobotPhysics(preset, seed))
-    scen = PhysicsMultiScenario(
-        **{f.name: getattr(base, f.name) for f in fields(MultiScenario)},
-        physics=phys,
-        camera=settings(CameraSettings, table(data, "camera", False), "camera"),
-        estimator=settings(EstimatorSettings, table(data, "estimator", False), "estimator"),
-        robots=tuple(robots),
-    )
-    _check_ranges(scen)
-    for r in scen.robots:  # each robot's timestep must divide the shared control period too
-        _check_timing(dataclasses.replace(scen.physics, preset=r.preset))
-    return scen
-
-
-def scenario_from_dict(data: dict[str, Any], *, name: str = "scenario") -> PhysicsScenario:
-    """Build and validate a :class:`PhysicsScenario` from parsed TOML.
-
-    Raises:
-        ScenarioError: One line naming the first missing, unknown or invalid element.
-    """
-    base = controllers_scenario(data, name=name, extensions=TABLES)
-    scen = PhysicsScenario(
-        **{f.name: getattr(base, f.name) for f in fields(Scenario)},
-        physics=_physics_settings(table(data, "physics", False)),
-        camera=settings(CameraSettings, table(data, "camera", False), "camera"),
-        estimator=settings(EstimatorSettings, table(data, "estimator", False), "estimator"),
-    )
-    _check_ranges(scen)
-    return scen
+    return tuple(robots)
 
 
 def _physics_settings(tab: dict[str, Any]) -> PhysicsSettings:
@@ -260,7 +246,7 @@ def _check_timing(p: PhysicsSettings) -> None:
                             f"physics.control_period = {p.control_period:g} s")
 
 
-def _check_ranges(scen: PhysicsScenario | PhysicsMultiScenario) -> None:
+def _check_ranges(scen: PhysicsScenario) -> None:
     """Ranges of [physics], [camera] and [estimator] (types are checked by ``settings``)."""
     p, c, e = scen.physics, scen.camera, scen.estimator
     # (name, value, unit, zero accepted)
@@ -312,15 +298,17 @@ def _check_ranges(scen: PhysicsScenario | PhysicsMultiScenario) -> None:
         )
 
 
-def load_scenario(path_or_name: str | Path) -> PhysicsScenario:
+def load_scenario(path_or_name: str | Path, *, teams: bool = False) -> PhysicsScenario:
     """Read and validate a scenario file, or a shipped scenario by its name (``paper_sim``).
+
+    ``teams`` as in :func:`scenario_from_dict` (``[robot]`` or ``[[robots]]``).
 
     Raises:
         ScenarioError: Missing or unreadable file, unknown name, bad TOML, or an invalid world
             or setting.
     """
     path = scenario_file(path_or_name)
-    return scenario_from_dict(read_toml(path), name=path.stem)
+    return scenario_from_dict(read_toml(path), name=path.stem, teams=teams)
 
 
 def scenario_file(path_or_name: str | Path) -> Path:
@@ -331,19 +319,3 @@ def scenario_file(path_or_name: str | Path) -> Path:
     if not path.exists() and path.parent == Path("."):  # a bare name: a shipped scenario
         path = resources.scenario_path(path_or_name)
     return path
-
-
-def load_any_scenario(path_or_name: str | Path) -> PhysicsScenario | PhysicsMultiScenario:
-    """Read a scenario of one robot (``[robot]``) or several (``[[robots]]``), by path or name.
-
-    Returns:
-        A :class:`PhysicsScenario`, or a :class:`PhysicsMultiScenario` for ``[[robots]]``.
-
-    Raises:
-        ScenarioError: As :func:`load_scenario`, or an invalid ``[[robots]]`` table.
-    """
-    path = scenario_file(path_or_name)
-    data = read_toml(path)
-    if is_multi(data):
-        return multi_scenario_from_dict(data, name=path.stem)
-    return scenario_from_dict(data, name=path.stem)

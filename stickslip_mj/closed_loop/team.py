@@ -47,7 +47,7 @@ from stickslip_mj.closed_loop.loop import (
     Sensing,
     run_to_end,
 )
-from stickslip_mj.closed_loop.scenario import PhysicsMultiScenario
+from stickslip_mj.closed_loop.scenario import PhysicsScenario
 from stickslip_mj.errors import UserError
 from stickslip_mj.maps.calibration import DEFAULT_GRID, InverseMap, calibrate
 from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS, measure_constraint
@@ -198,13 +198,13 @@ def run_team(built: BuiltModel, controller: Controller, imaps: Sequence[InverseM
 MAP_RUNS = (6 * DEFAULT_GRID + 6, 6 * DEFAULT_AXIS_POINTS)
 
 
-def team_presets(scenario: PhysicsMultiScenario) -> list[Preset]:
+def team_presets(scenario: PhysicsScenario) -> list[Preset]:
     """Each robot's preset: its table's preset, or the as-built robot of its build seed."""
     return [get_preset(r.preset) if r.seed is None else robot_preset(r.seed)
-            for r in scenario.robots]
+            for r in scenario.robot_physics]
 
 
-def robot_maps(preset: Preset, view: BuiltModel, scenario: PhysicsMultiScenario, *,
+def robot_maps(preset: Preset, view: BuiltModel, scenario: PhysicsScenario, *,
                nthread: int = 0, progress: Callable[[float], None] | None = None
                ) -> tuple[InverseMap, np.ndarray, str]:
     """One robot's inverse map and favoured-law u_max (with where it comes from).
@@ -224,7 +224,7 @@ def robot_maps(preset: Preset, view: BuiltModel, scenario: PhysicsMultiScenario,
     return imap, u_max, f"{source} (seed {preset.seed}, calibrated here)"
 
 
-def run_team_physics(scenario: PhysicsMultiScenario, kind: str = "favoured", *,
+def run_team_physics(scenario: PhysicsScenario, kind: str = "favoured", *,
                      t_end: float | None = None, seed: int = 0, nthread: int = 0,
                      progress: Callable[[float], None] | None = None) -> TeamResult:
     """Run a ``[[robots]]`` scenario on the physics: one scene, one central law.
@@ -271,7 +271,7 @@ def run_team_physics(scenario: PhysicsMultiScenario, kind: str = "favoured", *,
                    a_for_period(nav, u_max, settings.control_period,
                                       target=GOAL_DECAY_PER_PERIOD))
     try:
-        law = dataclasses.replace(scenario.make_multi_controller(kind, nav), u_max=u_max, a=a)
+        law = dataclasses.replace(scenario.make_controller(kind, nav), u_max=u_max, a=a)
         if law.line_search is not None:  # held for the loop's control period
             law = dataclasses.replace(law, line_search=dataclasses.replace(
                 law.line_search, dt=settings.control_period))

@@ -15,7 +15,6 @@ from controllers import (
     CONTROLLERS,
     KinematicResult,
     MultiKinematicResult,
-    MultiScenario,
     NavigationCheck,
     Scenario,
     ScenarioError,
@@ -24,7 +23,7 @@ from controllers import (
 )
 from controllers.directions import PHYSICS
 from controllers.kinematic import step_count
-from stickslip_mj.closed_loop.scenario import load_any_scenario
+from stickslip_mj.closed_loop.scenario import load_scenario
 from stickslip_mj.commands import _args
 from stickslip_mj.errors import UserError
 from stickslip_mj.outputs import check_finite, json_text, output_set, pause
@@ -33,11 +32,14 @@ from stickslip_mj.physics.params import PRESET_NAMES
 DEFAULT_OUT = Path("stickslip-out") / "navigate"
 
 
-def _run_kinematic(scenario: Scenario, controller: str, seed: int) -> KinematicResult:
+def _run_kinematic(scenario: Scenario, controller: str, seed: int, **_: Any
+                   ) -> KinematicResult | MultiKinematicResult:
     """The paper's kinematic simulation (models 1 and 2) with the Section IV error model.
 
-    ``directions = "physics"`` is the favoured set of the scenario's physics preset's shipped
-    whole-space map (stickslip_mj.maps.whole_space).
+    One robot: :func:`controllers.simulate`; a team: :func:`controllers.simulate_multi`, each
+    robot with the error, under one central law. ``directions = "physics"`` (one robot) is the
+    favoured set of the scenario's physics preset's shipped whole-space map
+    (stickslip_mj.maps.whole_space).
     """
     nav, _ = scenario.checked_navigation()
     physics_set = None
@@ -46,38 +48,31 @@ def _run_kinematic(scenario: Scenario, controller: str, seed: int) -> KinematicR
         from stickslip_mj.physics.model import build_model
 
         physics_set = shipped_favoured_set(build_model(scenario.physics.preset)).half_directions()
-    return simulate(
-        scenario.world,
-        nav,
-        scenario.make_controller(controller, nav, physics_directions=physics_set),
-        scenario.error_model(),
-        q0=scenario.start,
-        dt=scenario.controller.dt,
-        t_end=scenario.simulation.t_end,
-        seed=seed,
-    )
-
-
-def _run_kinematic_multi(scenario: MultiScenario, controller: str,
-                         seed: int) -> MultiKinematicResult:
-    """The kinematic simulation of several robots under one central law, each with the error."""
-    nav, _ = scenario.checked_navigation()
-    return simulate_multi(
-        nav,
-        scenario.make_multi_controller(controller, nav),
-        scenario.error_model(),
-        q0=scenario.starts,
-        dt=scenario.controller.dt,
-        t_end=scenario.simulation.t_end,
-        seed=seed,
-    )
+    law = scenario.make_controller(controller, nav, physics_directions=physics_set)
+    timing = dict(dt=scenario.controller.dt, t_end=scenario.simulation.t_end, seed=seed)
+    if scenario.is_team:
+        return simulate_multi(nav, law, scenario.error_model(), q0=scenario.starts, **timing)
+    return simulate(scenario.world, nav, law, scenario.error_model(), q0=scenario.start,
+                    **timing)
 
 
 def _run_physics(scenario: Scenario, controller: str, seed: int, *, preset: str | None = None,
                  t_end: float | None = None, json_out: bool = False):
-    """The closed loop on the MuJoCo model (stickslip_mj.closed_loop.episodes)."""
-    from stickslip_mj.closed_loop.episodes import run_physics
+    """The closed loop on the MuJoCo model, one robot or a team.
+
+    One robot runs in its own model (stickslip_mj.closed_loop.episodes), a team in one scene
+    (stickslip_mj.closed_loop.team).
+    """
     from stickslip_mj.progress import Progress
+
+    if scenario.is_team:
+        from stickslip_mj.closed_loop.team import run_team_physics
+
+        with Progress(f"physics {controller}, {scenario.n_robots} robots",
+                      enabled=not json_out) as progress:
+            return run_team_physics(scenario, controller, t_end=t_end, seed=seed,
+                                    progress=progress)
+    from stickslip_mj.closed_loop.episodes import run_physics
 
     with Progress(f"physics {controller}", enabled=not json_out) as progress:
         (res,) = run_physics(scenario, [controller], preset=preset, t_end=t_end, seed=seed,
@@ -85,8 +80,8 @@ def _run_physics(scenario: Scenario, controller: str, seed: int, *, preset: str 
     return res
 
 
-# Model name -> runner(scenario, controller, seed) returning an object with the fields of
-# KinematicResult that the figures read (t, q, u, direction, distance, clearance, summary()).
+# Model name -> runner(scenario, controller, seed, preset=, t_end=, json_out=) returning the
+# result the log and figures read (one robot's or a team's, with summary()).
 MODELS: dict[str, Callable[..., Any]] = {
     "kinematic": _run_kinematic,
     "physics": _run_physics,
@@ -128,17 +123,12 @@ def _write_npz(path: Path, arrays: dict[str, np.ndarray], summary: dict[str, Any
     write_kinematic_log(path, arrays, summary, team=team)
 
 
-def _write_figures(scenario: Scenario, label: str, res: KinematicResult, out: Path) -> list[Path]:
-    from stickslip_mj.viz.plots_navigation import navigation_figures
+def _write_figures(scenario: Scenario, label: str, res: Any, out: Path) -> list[Path]:
+    from stickslip_mj.viz.plots_navigation import multi_navigation_figures, navigation_figures
 
-    return _save_figures(navigation_figures(scenario.world, {label: res}), label, out)
-
-
-def _write_multi_figures(scenario: MultiScenario, label: str, res: Any,
-                         out: Path) -> list[Path]:
-    from stickslip_mj.viz.plots_navigation import multi_navigation_figures
-
-    return _save_figures(multi_navigation_figures(scenario.world, res, label), label, out)
+    figs = multi_navigation_figures(scenario.world, res, label) if scenario.is_team else \
+        navigation_figures(scenario.world, {label: res})
+    return _save_figures(figs, label, out)
 
 
 def _save_figures(figs: dict[str, Any], label: str, out: Path) -> list[Path]:
@@ -158,69 +148,101 @@ def run(args: argparse.Namespace) -> int:
         _args.seed("--seed", args.seed)
     if args.t_end is not None:
         _args.number("--t-end", args.t_end, low=0.0, low_open=True, unit="s")
-    scenario = load_any_scenario(args.scenario)
+    scenario = load_scenario(args.scenario, teams=True)
     if args.model == "kinematic":
         scenario = _kinematic_options(args, scenario)
     seed = scenario.simulation.seed if args.seed is None else args.seed
     verdict = _checked(scenario, args.controller)
-    if isinstance(scenario, MultiScenario):
-        if args.model == "physics":
-            if args.preset is not None:
-                raise UserError("--preset is not accepted with several robots; give each "
-                                "robot's preset in its [[robots]] table")
-            _args.physics_run("--t-end", args.t_end, scenario, preset=None,
-                              runs=len(scenario.robots))
-        return _run_multi(args, scenario, out, seed, verdict)
+    preset = args.preset
     if args.model == "physics":
-        _args.physics_run("--t-end", args.t_end, scenario, preset=args.preset, runs=1)
+        preset = _physics_preset(args.preset, scenario)
+        _args.physics_run("--t-end", args.t_end, scenario, preset=preset,
+                          runs=scenario.n_robots)
     pause("loaded")
-    if args.model == "physics":
-        res = _run_physics(scenario, args.controller, seed, preset=args.preset,
-                           t_end=args.t_end, json_out=args.json)
-    else:
-        res = MODELS[args.model](scenario, args.controller, seed)
-    check_finite(res.summary())
+    res = MODELS[args.model](scenario, args.controller, seed, preset=preset, t_end=args.t_end,
+                             json_out=args.json)
+    numbers = res.summary()
+    check_finite(numbers)
     stem = f"{scenario.name}_{args.model}_{args.controller}"
+    label = f"{args.model}_{args.controller}"
     with output_set(out) as stage:
         pause("simulated")
-        if args.model == "physics":
-            from stickslip_mj.closed_loop.episodes import save_result
-
-            npz, _ = save_result(res, stage, stem)
-        else:
-            npz = stage / f"{stem}.npz"
-            _write_npz(
-                npz,
-                {
-                    "t": res.t,
-                    "q": res.pose,
-                    "u": res.u,
-                    "error": res.error,
-                    "direction": res.direction,
-                    "distance": res.distance,
-                    "clearance": res.clearance,
-                    "goal": scenario.goal,
-                },
-                res.summary(),
-            )
+        npz = _write_log(args.model, scenario, res, stage, stem)
         pause("trajectory")
-        figs = [] if args.no_figures else _write_figures(
-            scenario, f"{args.model}_{args.controller}", res, stage)
-        summary = _summary(args, res.summary(), seed, out / npz.name, out, figs, verdict)
+        figs = [] if args.no_figures else _write_figures(scenario, label, res, stage)
+        summary = _summary(args, numbers, seed, out / npz.name, out, figs, verdict)
         text = json_text(summary)
         pause("commit")
     if args.json:
         print(text)
     else:
-        t100 = summary["time_to_100um_s"]
-        print(
-            f"{args.controller} ({args.model}) on {scenario.name}: final distance "
-            f"{res.final_distance_m:.3g} m, min clearance {res.min_clearance_m * 1e3:.3g} mm, "
-            f"within 100 um at {'never' if t100 is None else f'{t100:.3g} s'}, "
-            f"{'COLLIDED' if res.collided else 'no collision'}"
-        )
+        print(_line(args, scenario, res, numbers))
         print(f"wrote {out / npz.name} and {len(figs)} figures in {out}")
     return 0
+
+
+def _physics_preset(flag: str | None, scenario: Scenario) -> str | None:
+    """``--preset`` (one robot), or a lone ``[[robots]]`` table's own preset; None: the scenario's.
+
+    Raises:
+        UserError: ``--preset`` with several robots, or a lone robot's build seed.
+    """
+    if scenario.is_team:
+        if flag is not None:
+            raise UserError("--preset is not accepted with several robots; give each "
+                            "robot's preset in its [[robots]] table")
+        return None
+    (own,) = scenario.robot_physics
+    if own.seed is not None:
+        raise UserError("robots[0].seed: a lone robot's build seed is calibrated by stickslip "
+                        "study, not here; leave seed out or give several robots")
+    return flag if flag is not None or own.preset == scenario.physics.preset else own.preset
+
+
+def _write_log(model: str, scenario: Scenario, res: Any, stage: Path, stem: str) -> Path:
+    """The run's log under ``stage``: the physics' trajectories, or the kinematic schema."""
+    npz = stage / f"{stem}.npz"
+    if model == "physics" and scenario.is_team:
+        from stickslip_mj.closed_loop.team import save_team
+
+        save_team(res, stage, stem)
+    elif model == "physics":
+        from stickslip_mj.closed_loop.episodes import save_result
+
+        npz, _ = save_result(res, stage, stem)
+    elif scenario.is_team:
+        _write_npz(npz, {
+            "t": res.t, "q": res.pose, "u": res.u, "error": res.error,
+            "direction": res.direction, "distance": res.distance,
+            "clearance": res.clearance, "pairwise_clearance": res.pairwise_clearance,
+            "pairs": res.pairs, "goal": scenario.goals,
+            "radius": scenario.world.radius_array,
+        }, res.summary(), team=True)
+    else:
+        _write_npz(npz, {
+            "t": res.t, "q": res.pose, "u": res.u, "error": res.error,
+            "direction": res.direction, "distance": res.distance,
+            "clearance": res.clearance, "goal": scenario.goal,
+        }, res.summary())
+    return npz
+
+
+def _line(args: argparse.Namespace, scenario: Scenario, res: Any, numbers: dict) -> str:
+    """The one line a run prints without --json."""
+    head = f"{args.controller} ({args.model}) on {scenario.name}: "
+    if not scenario.is_team:
+        t100 = numbers["time_to_100um_s"]
+        return (head + f"final distance {res.final_distance_m:.3g} m, min clearance "
+                f"{res.min_clearance_m * 1e3:.3g} mm, within 100 um at "
+                f"{'never' if t100 is None else f'{t100:.3g} s'}, "
+                f"{'COLLIDED' if res.collided else 'no collision'}")
+    robots = numbers["robots"]
+    arrived = sum(r["time_to_100um_s"] is not None for r in robots)
+    gap = res.min_pairwise_clearance_m
+    return (head + f"{arrived} of {res.n_robots} robots within 100 um, largest final distance "
+            f"{max(r['final_distance_m'] for r in robots):.3g} m, "
+            f"closest pair {'n/a' if gap is None else f'{gap * 1e3:.3g} mm'}, "
+            f"{'COLLIDED' if res.any_collided else 'no collision'}")
 
 
 def _kinematic_options(args: argparse.Namespace, scenario: Any) -> Any:
@@ -250,7 +272,7 @@ def _summary(args: argparse.Namespace, numbers: dict, seed: int, trajectory: Pat
             "trajectory": str(trajectory), "figures": [str(out / f.name) for f in figs]}
 
 
-def _checked(scenario: Scenario | MultiScenario, controller: str) -> NavigationCheck:
+def _checked(scenario: Scenario, controller: str) -> NavigationCheck:
     """Check the navigation function before anything is built or moves (a bad k: UserError).
 
     A start where the law requests under 1 % of u_max is reported on stderr, one line.
@@ -263,65 +285,3 @@ def _checked(scenario: Scenario | MultiScenario, controller: str) -> NavigationC
     if note is not None:
         print(note, file=sys.stderr)
     return verdict
-
-
-def _run_team_physics(scenario: MultiScenario, controller: str, seed: int, *,
-                      t_end: float | None, json_out: bool):
-    """Several robots in one MuJoCo scene (stickslip_mj.closed_loop.team)."""
-    from stickslip_mj.closed_loop.team import run_team_physics
-    from stickslip_mj.progress import Progress
-
-    with Progress(f"physics {controller}, {len(scenario.robots)} robots",
-                  enabled=not json_out) as progress:
-        return run_team_physics(scenario, controller, t_end=t_end, seed=seed,
-                                progress=progress)
-
-
-def _run_multi(args: argparse.Namespace, scenario: MultiScenario, out: Path, seed: int,
-               verdict: NavigationCheck) -> int:
-    """``navigate`` for a scenario of several robots (either model): npz, figures, summary."""
-    pause("loaded")
-    if args.model == "physics":
-        res = _run_team_physics(scenario, args.controller, seed, t_end=args.t_end,
-                                json_out=args.json)
-    else:
-        res = _run_kinematic_multi(scenario, args.controller, seed)
-    summary_numbers = res.summary()
-    check_finite(summary_numbers)
-    stem = f"{scenario.name}_{args.model}_{args.controller}"
-    label = f"{args.model}_{args.controller}"
-    with output_set(out) as stage:
-        pause("simulated")
-        npz = stage / f"{stem}.npz"
-        if args.model == "physics":
-            from stickslip_mj.closed_loop.team import save_team
-
-            save_team(res, stage, stem)
-        else:
-            _write_npz(npz, {
-                "t": res.t, "q": res.pose, "u": res.u, "error": res.error,
-                "direction": res.direction, "distance": res.distance,
-                "clearance": res.clearance, "pairwise_clearance": res.pairwise_clearance,
-                "pairs": res.pairs, "goal": scenario.goals,
-                "radius": scenario.world.radius_array,
-            }, summary_numbers, team=True)
-        pause("trajectory")
-        figs = [] if args.no_figures else _write_multi_figures(scenario, label, res, stage)
-        summary = _summary(args, summary_numbers, seed, out / npz.name, out, figs, verdict)
-        text = json_text(summary)
-        pause("commit")
-    if args.json:
-        print(text)
-        return 0
-    robots = summary_numbers["robots"]
-    arrived = sum(r["time_to_100um_s"] is not None for r in robots)
-    gap = res.min_pairwise_clearance_m
-    print(
-        f"{args.controller} ({args.model}) on {scenario.name}: {arrived} of {res.n_robots} "
-        f"robots within 100 um, largest final distance "
-        f"{max(r['final_distance_m'] for r in robots):.3g} m, "
-        f"closest pair {'n/a' if gap is None else f'{gap * 1e3:.3g} mm'}, "
-        f"{'COLLIDED' if res.any_collided else 'no collision'}"
-    )
-    print(f"wrote {out / npz.name} and {len(figs)} figures in {out}")
-    return 0
