@@ -156,6 +156,39 @@ def test_swap3_on_the_physics_starts_apart_and_records_every_robot(tmp_path):
     assert len({t.meta["run"] for t in trajs}) == 1 and len(trajs[0].meta["run"]) == 32
 
 
+def test_physics_drive_reaches_every_robots_drive_map(monkeypatch):
+    """``[physics] drive`` goes through each robot's drive map as it does for one robot."""
+    import dataclasses
+
+    from stickslip_mj.closed_loop import team
+
+    seen = []
+
+    def spy(kind, scenario, built, inverse):
+        seen.append((kind, scenario.physics.drive, built.preset.name))
+        return real(kind, scenario, built, inverse)
+
+    real = team.drive_map
+    monkeypatch.setattr(team, "drive_map", spy)
+    scen = load_scenario("swap3", teams=True)
+    vector = dataclasses.replace(scen, physics=dataclasses.replace(scen.physics, drive="vector"))
+    run_team_physics(vector, "favoured", t_end=0.02)
+    assert seen == [("favoured", "vector", "as-built")] * 3
+
+
+@pytest.mark.slow  # the learned map of each of three robots: about 40 s of one core
+def test_physics_drive_means_for_each_robot_what_it_means_for_one():
+    """The learned whole-space map turns the same requests into other axis commands than the
+    inverse map superposed (the default), so the robots' poses part after the first period."""
+    import dataclasses
+
+    scen = load_scenario("swap3", teams=True)
+    learned = dataclasses.replace(scen, physics=dataclasses.replace(scen.physics,
+                                                                    drive="learned"))
+    runs = [run_team_physics(s, "favoured", t_end=0.03) for s in (scen, learned)]
+    assert not np.array_equal(runs[0].pose, runs[1].pose)
+
+
 def test_a_seeded_robot_is_calibrated_on_its_own_build(tmp_path, monkeypatch):
     """A robot with a build seed gets maps made on a model of its own build; seed 3 (the shipped
     as-built robot) and the presets use the shipped maps. (Calibrating takes minutes: faked here

@@ -33,6 +33,7 @@ from stickslip_mj.closed_loop.episodes import (
     PHYSICS_HYSTERESIS,
     capped,
     checked_navigation,
+    drive_map,
     loop_settings,
     physics_u_max,
     sensing_with,
@@ -50,6 +51,7 @@ from stickslip_mj.closed_loop.loop import (
 from stickslip_mj.closed_loop.scenario import PhysicsScenario
 from stickslip_mj.errors import UserError
 from stickslip_mj.maps.calibration import DEFAULT_GRID, InverseMap, calibrate
+from stickslip_mj.maps.drive_map import DriveMap
 from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS, measure_constraint
 from stickslip_mj.maps.measure import Timing
 from stickslip_mj.physics.model import BuiltModel, build_model
@@ -139,7 +141,7 @@ class TeamResult:
                     collided=self.any_collided, duration_s=float(self.t[-1]), **self.extra)
 
 
-def run_team(built: BuiltModel, controller: Controller, imaps: Sequence[InverseMap], *,
+def run_team(built: BuiltModel, controller: Controller, imaps: Sequence[DriveMap], *,
              world: MultiRobotWorld, starts: np.ndarray, goals: np.ndarray,
              settings: LoopSettings | None = None, label: str = "team",
              sensing: Sequence[Sensing] | None = None, nthread: int = 0,
@@ -154,7 +156,7 @@ def run_team(built: BuiltModel, controller: Controller, imaps: Sequence[InverseM
     Args:
         built: the team scene (physics.world_scene.build_team_model), N robots.
         controller: the central law, (1, N, 3) poses -> (1, N, 3) body velocities.
-        imaps: each robot's inverse drive map.
+        imaps: each robot's drive map (its inverse map, or a strategy or learned map over it).
         world: the shared world (each robot's clearance in its own inflated world, and the
             robot pairs).
         starts: start poses, (N, 3).
@@ -283,7 +285,9 @@ def run_team_physics(scenario: PhysicsScenario, kind: str = "favoured", *,
     cameras = team_cameras(dataclasses.replace(scenario.camera, seed=seed), built,
                            world.worlds[0])
     sensing = [sensing_with(scenario, v, c) for v, c in zip(views, cameras, strict=True)]
-    res = run_team(built, law, imaps, world=world, starts=scenario.starts,
+    # [physics] drive means for each robot what it means for one (closed_loop.episodes).
+    maps = [drive_map(kind, scenario, v, m) for v, m in zip(views, imaps, strict=True)]
+    res = run_team(built, law, maps, world=world, starts=scenario.starts,
                    goals=scenario.goals, settings=settings, label=kind, sensing=sensing,
                    nthread=nthread, progress=parts[-1])
     robots = []
