@@ -8,7 +8,7 @@ import pytest
 from controllers import Disc, SphereWorld
 from stickslip_mj.closed_loop.logs import read_team_log
 from stickslip_mj.closed_loop.scenario import load_scenario
-from stickslip_mj.closed_loop.team import run_team_physics, save_team
+from stickslip_mj.closed_loop.team import run_team_physics, save_team, team_presets
 from stickslip_mj.errors import UserError
 from stickslip_mj.physics.drive import Axis, AxisCommand, Drive
 from stickslip_mj.physics.model import CHANNELS
@@ -154,6 +154,32 @@ def test_swap3_on_the_physics_starts_apart_and_records_every_robot(tmp_path):
     trajs = [Trajectory.load(f) for f in files[1:]]
     check_team(trajs)
     assert len({t.meta["run"] for t in trajs}) == 1 and len(trajs[0].meta["run"]) == 32
+
+
+def test_the_team_scene_of_one_robot_is_the_robots_model():
+    """A team of one in one scene compiles to the one robot's model, every array bit for bit.
+
+    So the one-robot runner (closed_loop.episodes) and the team's (closed_loop.team) simulate
+    the same physics for N = 1; what a team of one does not share is the team's navigation
+    function's plateau (controllers.navigation) and its logs' team fields.
+    """
+    from controllers import MultiRobotWorld
+    from stickslip_mj.closed_loop.episodes import physics_parts
+    from stickslip_mj.physics.world_scene import build_team_model
+
+    scen = load_scenario("paper_sim")
+    w = scen.world
+    alone = physics_parts(scen).built.model
+    team = build_team_model(team_presets(scen),
+                            MultiRobotWorld(w.workspace, w.obstacles, (w.robot_radius,)).worlds[0])
+    team = team.model
+    names = [f for f in dir(alone) if not f.startswith("_")
+             and isinstance(getattr(alone, f, None), np.ndarray)]
+    assert len(names) > 400
+    for f in names:
+        np.testing.assert_array_equal(getattr(team, f), getattr(alone, f), err_msg=f)
+    assert [alone.body(i).name for i in range(alone.nbody)] == \
+        [team.body(i).name for i in range(team.nbody)]
 
 
 def test_physics_drive_reaches_every_robots_drive_map(monkeypatch):

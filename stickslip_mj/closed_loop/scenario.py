@@ -249,37 +249,31 @@ def _check_timing(p: PhysicsSettings) -> None:
 def _check_ranges(scen: PhysicsScenario) -> None:
     """Ranges of [physics], [camera] and [estimator] (types are checked by ``settings``)."""
     p, c, e = scen.physics, scen.camera, scen.estimator
-    # (name, value, unit, zero accepted)
-    lower_bounds = [
-        ("physics.control_period", p.control_period, "s", False),
-        ("physics.t_end", p.t_end, "s", False),
-        ("camera.rate", c.rate, "Hz", False),
-        ("camera.sigma_xy", c.sigma_xy, "m", False),
-        ("camera.sigma_theta", c.sigma_theta, "rad", False),
-        ("physics.stop_distance", p.stop_distance, "m", True),
-        ("camera.pixel_noise", c.pixel_noise, "grey levels", True),
-        ("camera.blur", c.blur, "px", True),
-        ("estimator.process_noise_xy", e.process_noise_xy, "m/sqrt(s)", True),
-        ("estimator.process_noise_theta", e.process_noise_theta, "rad/sqrt(s)", True),
-        ("estimator.velocity_noise_ratio", e.velocity_noise_ratio, "", True),
-        ("estimator.stop_distance", e.stop_distance, "m", True),
+    # Noise beyond the upper bounds is no sensor and no model: a position error wider than the
+    # workspace, a heading error beyond half a turn, a velocity error ten times the velocity.
+    ws = scen.world.workspace.radius
+    # (name, value, unit, zero accepted, (upper bound, its unit) or None)
+    ranges = [
+        ("physics.control_period", p.control_period, "s", False, None),
+        ("physics.t_end", p.t_end, "s", False, None),
+        ("camera.rate", c.rate, "Hz", False, None),
+        ("camera.sigma_xy", c.sigma_xy, "m", False, (ws, "m, the workspace radius")),
+        ("camera.sigma_theta", c.sigma_theta, "rad", False, (math.pi, "rad")),
+        ("physics.stop_distance", p.stop_distance, "m", True, None),
+        ("camera.pixel_noise", c.pixel_noise, "grey levels", True, None),
+        ("camera.blur", c.blur, "px", True, None),
+        ("estimator.process_noise_xy", e.process_noise_xy, "m/sqrt(s)", True,
+         (ws, "m/sqrt(s), the workspace radius")),
+        ("estimator.process_noise_theta", e.process_noise_theta, "rad/sqrt(s)", True,
+         (math.pi, "rad/sqrt(s)")),
+        ("estimator.velocity_noise_ratio", e.velocity_noise_ratio, "", True, (10.0, "")),
+        ("estimator.stop_distance", e.stop_distance, "m", True, None),
     ]
-    for where, val, unit, zero in lower_bounds:
+    for where, val, unit, zero, _ in ranges:  # every lower bound first, then the upper ones
         if not (val >= 0 if zero else val > 0):
             raise ScenarioError(f"{where} must be {'>=' if zero else '>'} 0 {unit}".rstrip()
                                 + f", got {val}")
-    # Noise beyond these is no sensor and no model: a position error wider than the workspace, a
-    # heading error beyond half a turn, a velocity error ten times the velocity.
-    ws = scen.world.workspace.radius
-    at_most = [
-        ("camera.sigma_xy", c.sigma_xy, ws, "m, the workspace radius"),
-        ("camera.sigma_theta", c.sigma_theta, math.pi, "rad"),
-        ("estimator.process_noise_xy", e.process_noise_xy, ws,
-         "m/sqrt(s), the workspace radius"),
-        ("estimator.process_noise_theta", e.process_noise_theta, math.pi, "rad/sqrt(s)"),
-        ("estimator.velocity_noise_ratio", e.velocity_noise_ratio, 10.0, ""),
-    ]
-    for where, val, high, unit in at_most:
+    for where, val, _, _, (high, unit) in (r for r in ranges if r[4] is not None):
         if not val <= high:
             raise ScenarioError(f"{where} must be at most {high:g}"
                                 + (f" ({unit})" if unit else "") + f", got {val}")
