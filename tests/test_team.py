@@ -182,6 +182,36 @@ def test_the_team_scene_of_one_robot_is_the_robots_model():
         [team.body(i).name for i in range(team.nbody)]
 
 
+def test_a_team_of_one_on_the_team_runner_is_the_robots_episode():
+    """The team's runner on the scene of one robot gives the one robot's episode, bit for bit.
+
+    Run with the team's navigation function (its plateau differs from the one robot's only
+    where |log phi| < 1e-10, which paper_sim's first 0.3 s never reach) and the team's
+    per-robot a and hysteresis (equal to the one robot's for N = 1).
+    """
+    import dataclasses
+
+    from controllers import MultiRobotWorld
+    from stickslip_mj.closed_loop.episodes import run_physics
+    from stickslip_mj.closed_loop.scenario import PhysicsScenario
+
+    @dataclasses.dataclass(frozen=True)
+    class TeamOfOne(PhysicsScenario):
+        @property
+        def is_team(self) -> bool:  # the team's views (world, function) for N = 1
+            return True
+
+    scen = load_scenario("paper_sim")
+    w = scen.world
+    team = TeamOfOne(**{f.name: getattr(scen, f.name) for f in dataclasses.fields(scen)})
+    team = dataclasses.replace(team, world=MultiRobotWorld(w.workspace, w.obstacles,
+                                                           (w.robot_radius,)))
+    (alone,) = run_physics(scen, ["favoured"], t_end=0.3)
+    together = run_team_physics(team, "favoured", t_end=0.3).robots[0]
+    for name in ("pose", "u", "direction", "distance"):
+        np.testing.assert_array_equal(getattr(together, name), getattr(alone, name))
+
+
 def test_physics_drive_reaches_every_robots_drive_map(monkeypatch):
     """``[physics] drive`` goes through each robot's drive map as it does for one robot."""
     import dataclasses
