@@ -128,6 +128,17 @@ class Scenario:
         """One robot's goal ``(3,)``; a team's is :attr:`goals`."""
         return self._one().goal
 
+    def moved(self, *, start: object = None, goal: object = None) -> Scenario:
+        """This one robot's scenario with another start and/or goal ``(3,)``, checked free.
+
+        Raises:
+            ScenarioError: A team (give each robot's pose in its table), or a pose not free.
+        """
+        r = self._one()
+        start = r.start if start is None else self.world.check_pose(start, "robot.start")
+        goal = r.goal if goal is None else self.world.check_pose(goal, "robot.goal")
+        return dataclasses.replace(self, robots=(Robot(r.radius, start, goal),))
+
     def _one(self) -> Robot:
         if self.is_team:
             raise ScenarioError(f"scenario {self.name!r} has {self.n_robots} robots: read its "

@@ -102,8 +102,8 @@ def test_section_v_filter_beats_the_camera_and_the_stop_rule_holds():
     # costs nothing, so the whole experiment runs here; the rendered one is tested in
     # tests/test_camera.py.
     # Start 7 mm from the target (the scenario's 40 mm takes 9 s at its 5 mm/s cap).
-    sc = dataclasses.replace(sc, camera=dataclasses.replace(sc.camera, kind="analytic"),
-                             start=np.array([-0.006, -0.004, 0.2]))
+    sc = dataclasses.replace(sc, camera=dataclasses.replace(sc.camera, kind="analytic")
+                             ).moved(start=np.array([-0.006, -0.004, 0.2]))
     (r,) = run_physics(sc, ("favoured",), preset="as-built", t_end=6.0)
     assert r.stopped_at is not None and not r.collided
     fb = r.feedback_errors()
@@ -122,7 +122,7 @@ def test_filter_beats_the_camera_on_a_seed_and_start_it_was_not_tuned_on(as_buil
     sc = load_scenario(SCENARIOS / "paper_experiment.toml")
     sc = dataclasses.replace(sc, camera=dataclasses.replace(sc.camera, kind="analytic"),
                              estimator=dataclasses.replace(sc.estimator, stop_distance=0.0),
-                             start=np.array([0.004, -0.003, -0.4]))
+                             ).moved(start=np.array([0.004, -0.003, -0.4]))
     (r,) = run_physics(sc, ("favoured",), preset="as-built", t_end=1.0, seed=7)
     assert not r.collided and r.final_distance_m < 0.9 * np.hypot(*sc.start[:2])
     # The filter starts from the first frame, not from the true start.
