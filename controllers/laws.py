@@ -17,10 +17,12 @@ from controllers.navigation import NavigationFunction, TeamNavigationFunction
 class Controller(Protocol):
     """The one interface every law offers to every simulator (kinematic or physics).
 
-    ``commands(q, previous)`` maps poses ``(n, 3)`` (m, m, rad) to requested body velocities
-    ``(n, 3)`` (m/s, m/s, rad/s) and the favoured axis of each ``(n,)`` (0 x, 1 y, 2 theta, -1
-    whole space). ``previous`` is the axis returned at the previous control instant (None or -1
-    at the first); a law without hysteresis ignores it.
+    ``commands(q, previous)`` maps one robot's poses ``(n, 3)`` (m, m, rad) to requested body
+    velocities ``(n, 3)`` (m/s, m/s, rad/s) and the favoured axis of each ``(n,)`` (0 x, 1 y,
+    2 theta, -1 whole space); a team's law (controllers.central) maps configurations
+    ``(m, N, 3)`` to ``(m, N, 3)`` and ``(m, N)``, each robot in its own body frame.
+    ``previous`` is the axis returned at the previous control instant (None or -1 at the
+    first); a law without hysteresis ignores it.
     """
 
     def commands(self, q: np.ndarray, previous: np.ndarray | None = None

@@ -334,9 +334,11 @@ def _team(data: dict[str, Any], robot_keys: tuple[str, ...] | None
     """The ``[[robots]]`` tables: the world and the robots (one table: one robot's world)."""
     robots = data["robots"]
     if not isinstance(robots, list) or not all(isinstance(r, dict) for r in robots):
-        raise ScenarioError("robots must be an array of tables [[robots]]")
+        raise ScenarioError(f"robots = {short_repr(robots)} must be an array of tables "
+                            f"[[robots]] (or give one [robot] table)")
     if not robots:
-        raise ScenarioError("robots: at least one [[robots]] table is needed, got none")
+        raise ScenarioError("robots = []: at least one [[robots]] table is needed, got none "
+                            "(or give one [robot] table)")
     if len(robots) > MAX_ROBOTS:
         raise ScenarioError(f"{len(robots)} robots are more than the {MAX_ROBOTS} a scenario "
                             f"may have")
