@@ -212,6 +212,20 @@ def test_a_team_of_one_on_the_team_runner_is_the_robots_episode():
         np.testing.assert_array_equal(getattr(together, name), getattr(alone, name))
 
 
+def test_the_one_runner_takes_a_team_and_refuses_one_robots_options():
+    """closed_loop.episodes.run_physics is the runner for N >= 1; a preset, an obstacle kind
+    and maps of one's own are one robot's, refused for a team in one line."""
+    from stickslip_mj.closed_loop.episodes import run_physics
+
+    scen = load_scenario("swap3", teams=True)
+    for options in ({"preset": "nominal"}, {"obstacle_kind": "mesh"}):
+        with pytest.raises(UserError, match="are one robot's") as info:
+            run_physics(scen, ["favoured"], t_end=0.01, **options)
+        assert "\n" not in str(info.value)
+    (res,) = run_physics(scen, ["whole-space"], t_end=0.02)
+    assert res.n_robots == 3 and res.label == "whole-space"
+
+
 def test_physics_drive_reaches_every_robots_drive_map(monkeypatch):
     """``[physics] drive`` goes through each robot's drive map as it does for one robot."""
     import dataclasses

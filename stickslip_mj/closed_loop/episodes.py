@@ -261,15 +261,28 @@ def run_physics(scenario: PhysicsScenario, kinds: Sequence[str] = CONTROLLERS, *
                 obstacle_kind: str = "disc", nthread: int = 0,
                 progress: Callable[[float], None] | None = None,
                 inverse: InverseMap | None = None, constraint: Constraint | None = None
-                ) -> list[LoopResult]:
-    """Run the scenario on the physics model, one robot per controller kind, in one batch.
+                ) -> list[Any]:
+    """Run the scenario on the physics, one result per controller kind: the one runner.
 
-    A :class:`Preset` of a build with no shipped maps (stickslip_mj.study) comes with its own
-    ``inverse`` map and ``constraint``; by default both are the shipped ones of the preset.
+    One robot: its own model, one robot per kind, in one batch (a ``LoopResult`` each). A
+    :class:`Preset` of a build with no shipped maps (stickslip_mj.study) comes with its own
+    ``inverse`` map and ``constraint``; by default both are the shipped ones of the preset. A
+    team (``scenario.is_team``): every robot in one scene under one central law, one run per
+    kind (stickslip_mj.closed_loop.team, a ``TeamResult`` each); its robots' presets, maps and
+    obstacles are their own, so ``preset``, ``obstacle_kind``, ``inverse`` and ``constraint``
+    are one robot's. (The scene of a team of one is the one robot's model, bit for bit:
+    tests/test_team.py.)
+
+    Raises:
+        UserError: An unknown kind, or one robot's option with a team.
     """
     for k in kinds:
         if k not in CONTROLLERS:
             raise UserError(f"unknown controller {k!r}; accepted: {', '.join(CONTROLLERS)}")
+    if scenario.is_team:
+        return _run_team(scenario, kinds, preset=preset, t_end=t_end, seed=seed,
+                         obstacle_kind=obstacle_kind, nthread=nthread, progress=progress,
+                         own_maps=inverse is not None or constraint is not None)
     parts = physics_parts(scenario, preset=preset, t_end=t_end, obstacle_kind=obstacle_kind,
                           inverse=inverse, constraint=constraint)
     built, setup, imap = parts.built, parts.setup, parts.inverse
@@ -297,6 +310,21 @@ def run_physics(scenario: PhysicsScenario, kinds: Sequence[str] = CONTROLLERS, *
                        preset=getattr(setup.preset, "name", setup.preset),
                        a=float(ctrls[0].a))))
     return out
+
+
+def _run_team(scenario: PhysicsScenario, kinds: Sequence[str], *, preset: Any,
+              t_end: float | None, seed: int, obstacle_kind: str, nthread: int,
+              progress: Callable[[float], None] | None, own_maps: bool) -> list[Any]:
+    """:func:`run_physics` for a team: stickslip_mj.closed_loop.team, one run per kind."""
+    from stickslip_mj.closed_loop.team import run_team_physics
+    from stickslip_mj.progress import stages
+
+    if preset is not None or obstacle_kind != "disc" or own_maps:
+        raise UserError("a preset, an obstacle kind or maps of their own are one robot's; a "
+                        "team's robots take theirs from their [[robots]] tables")
+    parts = stages(progress, [1.0] * len(kinds))
+    return [run_team_physics(scenario, k, t_end=t_end, seed=seed, nthread=nthread,
+                             progress=part) for k, part in zip(kinds, parts, strict=True)]
 
 
 def world_to_meta(w: SphereWorld) -> dict:

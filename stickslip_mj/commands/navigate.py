@@ -58,23 +58,16 @@ def _run_kinematic(scenario: Scenario, controller: str, seed: int, **_: Any
 
 def _run_physics(scenario: Scenario, controller: str, seed: int, *, preset: str | None = None,
                  t_end: float | None = None, json_out: bool = False):
-    """The closed loop on the MuJoCo model, one robot or a team.
+    """The closed loop on the MuJoCo model (stickslip_mj.closed_loop.episodes.run_physics).
 
-    One robot runs in its own model (stickslip_mj.closed_loop.episodes), a team in one scene
-    (stickslip_mj.closed_loop.team).
+    One robot runs in its own model, a team in one scene (stickslip_mj.closed_loop.team).
     """
+    from stickslip_mj.closed_loop.episodes import run_physics
     from stickslip_mj.progress import Progress
 
-    if scenario.is_team:
-        from stickslip_mj.closed_loop.team import run_team_physics
-
-        with Progress(f"physics {controller}, {scenario.n_robots} robots",
-                      enabled=not json_out) as progress:
-            return run_team_physics(scenario, controller, t_end=t_end, seed=seed,
-                                    progress=progress)
-    from stickslip_mj.closed_loop.episodes import run_physics
-
-    with Progress(f"physics {controller}", enabled=not json_out) as progress:
+    what = f"{scenario.n_robots} robots" if scenario.is_team else None
+    with Progress(", ".join(x for x in (f"physics {controller}", what) if x),
+                  enabled=not json_out) as progress:
         (res,) = run_physics(scenario, [controller], preset=preset, t_end=t_end, seed=seed,
                              progress=progress)
     return res
