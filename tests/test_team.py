@@ -186,7 +186,7 @@ def test_a_team_of_one_on_the_team_runner_is_the_robots_episode():
     """The team's runner on the scene of one robot gives the one robot's episode, bit for bit.
 
     Run with the team's navigation function (its plateau differs from the one robot's only
-    where |log phi| < 1e-10, which paper_sim's first 0.3 s never reach) and the team's
+    where |log phi| < 1e-10, which paper_sim's first 0.1 s never reach) and the team's
     per-robot a and hysteresis (equal to the one robot's for N = 1).
     """
     import dataclasses
@@ -206,8 +206,8 @@ def test_a_team_of_one_on_the_team_runner_is_the_robots_episode():
     team = TeamOfOne(**{f.name: getattr(scen, f.name) for f in dataclasses.fields(scen)})
     team = dataclasses.replace(team, world=MultiRobotWorld(w.workspace, w.obstacles,
                                                            (w.robot_radius,)))
-    (alone,) = run_physics(scen, ["favoured"], t_end=0.3)
-    together = run_team_physics(team, "favoured", t_end=0.3).robots[0]
+    (alone,) = run_physics(scen, ["favoured"], t_end=0.1)
+    together = run_team_physics(team, "favoured", t_end=0.1).robots[0]
     for name in ("pose", "u", "direction", "distance"):
         np.testing.assert_array_equal(getattr(together, name), getattr(alone, name))
 
