@@ -32,13 +32,8 @@ import time
 import numpy as np
 
 from stickslip_mj.maps.calibration import InverseMap
-from stickslip_mj.maps.errormap import (
-    PLANES,
-    ErrorMapResult,
-    measure_errormap,
-    measure_requests,
-    plane_requests,
-)
+from stickslip_mj.maps.errormap import measure_errormap, measure_requests, plane_requests
+from stickslip_mj.maps.errormap_result import PLANES, ErrorMapResult
 from stickslip_mj.maps.measure import measure
 from stickslip_mj.maps.stickslip_laws import DriveSetting
 from stickslip_mj.maps.strategies import DRIVES, AmplitudeLaw, channel_peak, planner

@@ -108,7 +108,7 @@ def main() -> None:
 
 def surrogate_table(built, inv, paths, episodes, duration=0.1):
     """Displacement over ``duration`` after the settle: physics, surrogate, and no-error model."""
-    from stickslip_mj.maps.errormap import ErrorMapResult
+    from stickslip_mj.maps.errormap_result import ErrorMapResult
     from stickslip_mj.maps.measure import Timing, measure
     from stickslip_mj.maps.surrogate import SurrogateError
 

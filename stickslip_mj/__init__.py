@@ -28,7 +28,7 @@ _EXPORTS = {
     "SimulationError": "stickslip_mj.errors",
     "UserError": "stickslip_mj.errors",
     "InverseMap": "stickslip_mj.maps.calibration",
-    "ErrorMapResult": "stickslip_mj.maps.errormap",
+    "ErrorMapResult": "stickslip_mj.maps.errormap_result",
     "Measured": "stickslip_mj.maps.measure",
     "Timing": "stickslip_mj.maps.measure",
     "measure": "stickslip_mj.maps.measure",
@@ -56,7 +56,7 @@ if TYPE_CHECKING:
     from stickslip_mj.closed_loop.scenario import PhysicsScenario, load_scenario
     from stickslip_mj.errors import SimulationError, UserError
     from stickslip_mj.maps.calibration import InverseMap
-    from stickslip_mj.maps.errormap import ErrorMapResult
+    from stickslip_mj.maps.errormap_result import ErrorMapResult
     from stickslip_mj.maps.measure import Measured, Timing, measure
     from stickslip_mj.physics.drive import Axis, AxisCommand, Drive, Mode
     from stickslip_mj.physics.model import BuiltModel, build_model

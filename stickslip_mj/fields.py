@@ -39,8 +39,8 @@ from stickslip_mj.header_fields import (
 
 __all__ = [
     "ENGINE", "FREQUENCY_MAX", "ISO_DATE", "SPEED_MAX", "SPIN_MAX", "TIMESTEP_MAX", "TIME_MAX",
-    "VOLTAGE_MAX", "Array", "Check", "Exact", "Num", "Numbers", "Records", "Schema", "Section",
-    "Text",
+    "VELOCITY_MAX", "VELOCITY_MIN", "VELOCITY_UNITS", "VOLTAGE_MAX", "Array", "Check", "Exact",
+    "Num", "Numbers", "Records", "Schema", "Section", "Text",
 ]
 
 # Physical bounds shared by every file type (each file type adds its own).
@@ -52,6 +52,10 @@ SPEED_MAX = 1.0
 # Body rotation rate: the same 1 m/s bound at the 10 mm leg radius, 100 rad/s (the robot turns at
 # up to ~3.5 rad/s).
 SPIN_MAX = 100.0
+# A body velocity's bounds and units per component (x, y, theta), for arrays of velocities.
+VELOCITY_MAX = (SPEED_MAX, SPEED_MAX, SPIN_MAX)
+VELOCITY_MIN = tuple(-v for v in VELOCITY_MAX)
+VELOCITY_UNITS = ("m/s", "m/s", "rad/s")
 # Any duration or time in a file, s: a day of simulated time is 4e10 steps of 2 us, beyond
 # anything this package runs.
 TIME_MAX = 86400.0

@@ -37,12 +37,8 @@ from stickslip_mj.closed_loop.scenario import (
 from stickslip_mj.errors import UserError
 from stickslip_mj.fields import SPEED_MAX, SPIN_MAX, Array, Exact, Text
 from stickslip_mj.maps.calibration import DEFAULT_GRID, calibrate, calibration_runs
-from stickslip_mj.maps.errormap import (
-    DEFAULT_AXIS_POINTS,
-    DEFAULT_MARGIN,
-    axis_runs,
-    measure_constraint,
-)
+from stickslip_mj.maps.constraint import DEFAULT_MARGIN
+from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS, axis_runs, measure_constraint
 from stickslip_mj.maps.measure import Timing
 from stickslip_mj.maps.tasks import ModelSpec, cached_model
 from stickslip_mj.physics.model import build_model

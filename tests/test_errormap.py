@@ -9,17 +9,19 @@ from matplotlib.figure import Figure
 from controllers.velocity_error import FunctionError
 from stickslip_mj.errors import UserError
 from stickslip_mj.maps.calibration import InverseMap
-from stickslip_mj.maps.errormap import (
+from stickslip_mj.maps.constraint import (
     C_FLOOR,
     Constraint,
-    ErrorMapResult,
-    axis_requests,
     calibration_points,
     favoured_constraint,
+)
+from stickslip_mj.maps.errormap import (
+    axis_requests,
     measure_errors,
     measure_requests,
     plane_requests,
 )
+from stickslip_mj.maps.errormap_result import ErrorMapResult
 from stickslip_mj.maps.surrogate import SurrogateError
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.viz.plots_errormap import plot_axis_errors, plot_error_contours

@@ -19,7 +19,7 @@ from stickslip_mj.errors import UserError
 from stickslip_mj.fields import Array, Num, Schema
 from stickslip_mj.files import NpzData, atomic_savez, read_npz, shipped, write_npz
 from stickslip_mj.maps.calibration import InverseMap
-from stickslip_mj.maps.errormap import ErrorMapResult
+from stickslip_mj.maps.errormap_result import ErrorMapResult
 from stickslip_mj.maps.whole_space import WholeSpaceData
 from stickslip_mj.physics.drive import Axis, AxisCommand
 from stickslip_mj.physics.sim import run_open_loop

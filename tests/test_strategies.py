@@ -19,7 +19,7 @@ from stickslip_mj.cli import main
 from stickslip_mj.errors import UserError
 from stickslip_mj.files import shipped
 from stickslip_mj.maps.calibration import InverseMap
-from stickslip_mj.maps.errormap import ErrorMapResult
+from stickslip_mj.maps.errormap_result import ErrorMapResult
 from stickslip_mj.maps.strategies import DRIVES, DriveStrategy, channel_peak, planner
 from stickslip_mj.physics.drive import AXIS_ORDER, Drive, axis_weights
 from stickslip_mj.physics.params import override

@@ -161,7 +161,7 @@ def test_a_seeded_robot_is_calibrated_on_its_own_build(tmp_path, monkeypatch):
     as-built robot) and the presets use the shipped maps. (Calibrating takes minutes: faked here
     by the shipped maps, recording which build each stage was given.)"""
     from stickslip_mj.closed_loop import team
-    from stickslip_mj.maps.errormap import shipped_constraint
+    from stickslip_mj.maps.errormap_result import shipped_constraint
     from stickslip_mj.physics.params import get_preset, robot_preset
 
     text = scenario_path("swap3").read_text()

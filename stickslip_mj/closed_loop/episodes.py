@@ -26,8 +26,9 @@ from stickslip_mj.closed_loop.scenario import (
 )
 from stickslip_mj.errors import UserError
 from stickslip_mj.maps.calibration import InverseMap
+from stickslip_mj.maps.constraint import Constraint
 from stickslip_mj.maps.drive_map import DriveMap
-from stickslip_mj.maps.errormap import Constraint, shipped_constraint
+from stickslip_mj.maps.errormap_result import shipped_constraint
 from stickslip_mj.maps.whole_space import shipped_favoured_set
 from stickslip_mj.physics.model import BuiltModel
 from stickslip_mj.physics.params import GRAVITY, Preset

@@ -6,13 +6,9 @@ import argparse
 
 from stickslip_mj.commands import _args, _cost, _sweep
 from stickslip_mj.maps.calibration import InverseMap
-from stickslip_mj.maps.errormap import (
-    DEFAULT_AXIS_POINTS,
-    DEFAULT_MARGIN,
-    PLANES,
-    measure_errormap,
-    plane_requests,
-)
+from stickslip_mj.maps.constraint import DEFAULT_MARGIN
+from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS, measure_errormap, plane_requests
+from stickslip_mj.maps.errormap_result import PLANES
 from stickslip_mj.maps.strategies import BEST_DRIVE, DRIVES
 from stickslip_mj.maps.tasks import swept_measure
 from stickslip_mj.outputs import json_text, output_set

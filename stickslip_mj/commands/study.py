@@ -14,7 +14,8 @@ from stickslip_mj.closed_loop.scenario import load_scenario
 from stickslip_mj.commands import _args, _cost, _sweep
 from stickslip_mj.errors import UserError
 from stickslip_mj.maps.calibration import DEFAULT_GRID
-from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS, DEFAULT_MARGIN
+from stickslip_mj.maps.constraint import DEFAULT_MARGIN
+from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS
 from stickslip_mj.outputs import json_text, output_set
 from stickslip_mj.progress import Progress
 from stickslip_mj.study import (

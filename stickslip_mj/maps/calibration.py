@@ -43,10 +43,10 @@ from stickslip_mj.errors import UserError
 from stickslip_mj.fields import (
     FREQUENCY_MAX,
     ISO_DATE,
-    SPEED_MAX,
-    SPIN_MAX,
     TIME_MAX,
-    TIMESTEP_MAX,
+    VELOCITY_MAX,
+    VELOCITY_MIN,
+    VELOCITY_UNITS,
     Array,
     Num,
     Schema,
@@ -55,10 +55,9 @@ from stickslip_mj.fields import (
 )
 from stickslip_mj.files import remake, shipped, write_npz
 from stickslip_mj.maps.measure import Measured, Timing, measure
-from stickslip_mj.maps.provenance import check_provenance, made_on
+from stickslip_mj.maps.provenance import NUMERICS, check_provenance, made_on
 from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, validate_stepping
 from stickslip_mj.physics.model import BuiltModel
-from stickslip_mj.physics.params import INTEGRATORS, SOLVERS
 
 FORMAT = "stickslip_mj.inverse_map"
 VERSION = 1
@@ -366,24 +365,9 @@ class InverseMap:
         return cls.load(shipped("map", built.preset.name), built)
 
 
-# The numerical settings as a map records them (physics.params.Numerics; the ranges of
-# physics.params.validate_preset).
-NUMERICS = Section("numerics", (
-    Num("timestep", 0, TIMESTEP_MAX, "s", lo_open=True),
-    Num("contact_impedance", 0, 1, lo_open=True, hi_open=True),
-    Num("impratio", 0, None, lo_open=True),
-    Num("noslip_iterations", 0, None, integer=True),
-    Num("tolerance", 0, None),
-    Num("iterations", 1, None, integer=True),
-    Text("integrator", choices=INTEGRATORS),
-    # Maps made before the solver was recorded lack it (params.NUMERICS_BEFORE_RECORDED).
-    Text("solver", choices=SOLVERS, required=False),
-))
 # The measurement timing (maps.measure.Timing) as a map records it.
 TIMING = Section("timing", (Num("soft_start", 0, TIME_MAX, "s"), Num("settle", 0, TIME_MAX, "s"),
                             Num("window", 0, TIME_MAX, "s", lo_open=True)))
-_VELOCITY = (SPEED_MAX, SPEED_MAX, SPIN_MAX)
-_UNITS = ("m/s", "m/s", "rad/s")
 # calibrate's frequencies are np.linspace(f_low, f_high, n): remade the same way they agree to
 # rounding, so 1e-12 relative refuses an edited or rescaled table, not another numpy's last bit.
 _GRID_RTOL = 1e-12
@@ -444,10 +428,10 @@ def schema(built: BuiltModel) -> Schema:
         arrays=(
             Array("frequency", ("n",), 0, FREQUENCY_MAX, "Hz", increasing=True,
                   dtype="float64"),
-            Array("velocity", (6, "n", 3), tuple(-v for v in _VELOCITY), _VELOCITY, _UNITS,
+            Array("velocity", (6, "n", 3), VELOCITY_MIN, VELOCITY_MAX, VELOCITY_UNITS,
                   dtype="float64"),
-            Array("repeat", (6, "n", 3), 0, _VELOCITY, _UNITS, dtype="float64"),
-            Array("scan_velocity", (6, 3), tuple(-v for v in _VELOCITY), _VELOCITY, _UNITS,
+            Array("repeat", (6, "n", 3), 0, VELOCITY_MAX, VELOCITY_UNITS, dtype="float64"),
+            Array("scan_velocity", (6, 3), VELOCITY_MIN, VELOCITY_MAX, VELOCITY_UNITS,
                   dtype="float64"),
         ),
         checks=(band,),

@@ -1,8 +1,9 @@
-"""Where a map was made: the provenance a measurement records, and the check on loading it.
+"""Where a map was made: the provenance a measurement records, its fields, and the check on loading.
 
-A map (inverse map, error map, whole-space map) records :func:`made_on` its model; loading checks
-it with :func:`check_provenance` against the model in use, refusing another preset, seed, model
-files or numerical settings, and warning once for another MuJoCo version.
+A map (inverse map, error map, whole-space map) records :func:`made_on` its model; its file
+declares those fields (:data:`NUMERICS`, :func:`made_on_section`), and loading checks them with
+:func:`check_provenance` against the model in use, refusing another preset, seed, model files or
+numerical settings, and warning once for another MuJoCo version.
 """
 
 from __future__ import annotations
@@ -14,11 +15,25 @@ from typing import TYPE_CHECKING, Any
 
 from stickslip_mj import engine
 from stickslip_mj.errors import UserError
-from stickslip_mj.physics.params import NUMERICS_BEFORE_RECORDED
+from stickslip_mj.fields import ENGINE, TIMESTEP_MAX, Num, Section, Text, _Field
+from stickslip_mj.physics.params import INTEGRATORS, NUMERICS_BEFORE_RECORDED, SOLVERS
 
 if TYPE_CHECKING:
     from stickslip_mj.physics.model import BuiltModel
 
+# The numerical settings as a map records them (physics.params.Numerics; the ranges of
+# physics.params.validate_preset).
+NUMERICS = Section("numerics", (
+    Num("timestep", 0, TIMESTEP_MAX, "s", lo_open=True),
+    Num("contact_impedance", 0, 1, lo_open=True, hi_open=True),
+    Num("impratio", 0, None, lo_open=True),
+    Num("noslip_iterations", 0, None, integer=True),
+    Num("tolerance", 0, None),
+    Num("iterations", 1, None, integer=True),
+    Text("integrator", choices=INTEGRATORS),
+    # Maps made before the solver was recorded lack it (params.NUMERICS_BEFORE_RECORDED).
+    Text("solver", choices=SOLVERS, required=False),
+))
 
 def made_on(built: BuiltModel) -> dict[str, Any]:
     """The provenance a measurement on ``built`` records: what :func:`check_provenance` checks.
@@ -30,6 +45,29 @@ def made_on(built: BuiltModel) -> dict[str, Any]:
     p = built.preset
     return dict(preset=p.name, seed=p.seed, model_hash=built.model_hash,
                 numerics=dataclasses.asdict(p.numerics), **{engine.FIELD: engine.versions()})
+
+
+def made_on_section(*fields: _Field) -> Section:
+    """The ``provenance`` header section of a measured map: :func:`made_on`'s record and ``fields``.
+
+    The engine, preset and model hash are required; the seed (null for a preset without one)
+    and the numerical settings are optional: synthetic maps (tests) and maps written before the
+    numerics were recorded lack them.
+
+    Args:
+        fields: the map type's own provenance fields, checked after the seed.
+
+    Returns:
+        The section, for the map type's :class:`~stickslip_mj.fields.Schema`.
+    """
+    return Section("provenance", (
+        ENGINE,
+        Text("preset"),
+        Text("model_hash"),
+        Num("seed", integer=True, required=False, nullable=True),
+        *fields,
+        dataclasses.replace(NUMERICS, required=False),
+    ))
 
 
 def check_provenance(provenance: Mapping[str, Any], built: BuiltModel, *, what: str,

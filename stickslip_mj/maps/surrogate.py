@@ -1,7 +1,7 @@
 """A fast surrogate of the physics: the measured error map e(u) interpolated, for model (2).
 
 :class:`SurrogateError` takes one or more measured
-:class:`~stickslip_mj.maps.errormap.ErrorMapResult`
+:class:`~stickslip_mj.maps.errormap_result.ErrorMapResult`
 (planes xy, x-theta, y-theta of one robot) and is a deterministic callable ``e(u)``, ``(n, 3) ->
 (n, 3)`` (or ``(3,) -> (3,)``), body frame, SI, which ``controllers.kinematic.simulate`` accepts in
 place of the paper's random error model.
@@ -35,7 +35,7 @@ import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
 from stickslip_mj.errors import UserError
-from stickslip_mj.maps.errormap import ErrorMapResult, shipped_errormaps
+from stickslip_mj.maps.errormap_result import ErrorMapResult, shipped_errormaps
 from stickslip_mj.physics.drive import AXIS_ORDER
 from stickslip_mj.physics.model import BuiltModel
 

@@ -44,21 +44,20 @@ from scipy.spatial import Delaunay
 from controllers import HalfDirections, cube_directions, spanning_constant
 from stickslip_mj.errors import UserError
 from stickslip_mj.fields import (
-    ENGINE,
     ISO_DATE,
-    SPEED_MAX,
-    SPIN_MAX,
+    VELOCITY_MAX,
+    VELOCITY_MIN,
+    VELOCITY_UNITS,
     Array,
     Num,
     Schema,
-    Section,
     Text,
 )
 from stickslip_mj.files import remake, shipped
-from stickslip_mj.maps.calibration import NUMERICS, TIMING, InverseMap
-from stickslip_mj.maps.errormap import DEFAULT_MARGIN, scale_vector
+from stickslip_mj.maps.calibration import TIMING, InverseMap
+from stickslip_mj.maps.constraint import DEFAULT_MARGIN, scale_vector
 from stickslip_mj.maps.measure import Measured, Timing, measure
-from stickslip_mj.maps.provenance import check_provenance, made_on
+from stickslip_mj.maps.provenance import check_provenance, made_on, made_on_section
 from stickslip_mj.maps.strategies import BEST_DRIVE, DRIVES, DrivePlanner, planner
 from stickslip_mj.physics.drive import Axis, AxisCommand
 from stickslip_mj.physics.model import BuiltModel
@@ -151,11 +150,6 @@ class WholeSpaceData:
         return cls.load(shipped("whole", built.preset.name), built=built)
 
 
-_VELOCITY = (SPEED_MAX, SPEED_MAX, SPIN_MAX)
-_NEGATIVE = tuple(-v for v in _VELOCITY)
-_UNITS = ("m/s", "m/s", "rad/s")
-
-
 # The requests are made from u_scale by one multiplication each (whole_space_requests), so a
 # file's requests equal the ones remade from its own u_scale, share and direction to rounding;
 # 1e-12 relative refuses any edit (a swap with the performed velocities, a rescaled table) and
@@ -194,25 +188,20 @@ def _check_rows(h: dict, a: dict) -> str | None:
 SCHEMA = Schema(
     what="whole-space map", format=FORMAT, version=VERSION,
     fields=(
-        Section("provenance", (
-            ENGINE,
-            Text("preset"),
-            Text("model_hash"),
-            Num("seed", integer=True, required=False, nullable=True),
+        made_on_section(
             Text("drive", choices=DRIVES),
             Num("length_scale", 0, 1, "m", lo_open=True),
             Text("date", **ISO_DATE),
             dataclasses.replace(TIMING, required=False),
-            dataclasses.replace(NUMERICS, required=False),
-        )),
+        ),
     ),
     arrays=(
-        Array("requested", ("n", 3), _NEGATIVE, _VELOCITY, _UNITS, dtype="float64"),
-        Array("performed", ("n", 3), _NEGATIVE, _VELOCITY, _UNITS, dtype="float64"),
-        Array("spread", ("n", 3), 0, _VELOCITY, _UNITS, dtype="float64"),
+        Array("requested", ("n", 3), VELOCITY_MIN, VELOCITY_MAX, VELOCITY_UNITS, dtype="float64"),
+        Array("performed", ("n", 3), VELOCITY_MIN, VELOCITY_MAX, VELOCITY_UNITS, dtype="float64"),
+        Array("spread", ("n", 3), 0, VELOCITY_MAX, VELOCITY_UNITS, dtype="float64"),
         Array("direction", ("n",), -1, len(PATTERNS) - 1, dtype="int64"),
         Array("share", ("n",), 0, 1, dtype="float64"),
-        Array("u_scale", (3,), 0, _VELOCITY, _UNITS, dtype="float64"),
+        Array("u_scale", (3,), 0, VELOCITY_MAX, VELOCITY_UNITS, dtype="float64"),
     ),
     minimum={"n": 8},
     checks=(_check_rows,),

@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from stickslip_mj.maps.errormap import ErrorMapResult
+from stickslip_mj.maps.errormap_result import ErrorMapResult
 from stickslip_mj.maps.whole_space import PATTERNS, FavouredSet
 from stickslip_mj.physics.drive import AXIS_ORDER, Axis
 from stickslip_mj.viz import plots
