@@ -33,7 +33,7 @@ import json
 import numpy as np
 
 from stickslip_mj.closed_loop.episodes import run_physics
-from stickslip_mj.closed_loop.loop import path_jerkiness
+from stickslip_mj.closed_loop.loop_result import path_jerkiness
 from stickslip_mj.closed_loop.scenario import load_scenario
 
 WORLDS = ("paper_sim", "crossing")

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 _EXPORTS = {
     "run_physics": "stickslip_mj.closed_loop.episodes",
     "ClosedLoop": "stickslip_mj.closed_loop.loop",
-    "LoopResult": "stickslip_mj.closed_loop.loop",
+    "LoopResult": "stickslip_mj.closed_loop.loop_result",
     "LoopSettings": "stickslip_mj.closed_loop.loop",
     "run_closed_loop": "stickslip_mj.closed_loop.loop",
     "PhysicsScenario": "stickslip_mj.closed_loop.scenario",
@@ -47,12 +47,8 @@ _EXPORTS = {
 
 if TYPE_CHECKING:
     from stickslip_mj.closed_loop.episodes import run_physics
-    from stickslip_mj.closed_loop.loop import (
-        ClosedLoop,
-        LoopResult,
-        LoopSettings,
-        run_closed_loop,
-    )
+    from stickslip_mj.closed_loop.loop import ClosedLoop, LoopSettings, run_closed_loop
+    from stickslip_mj.closed_loop.loop_result import LoopResult
     from stickslip_mj.closed_loop.scenario import PhysicsScenario, load_scenario
     from stickslip_mj.errors import SimulationError, UserError
     from stickslip_mj.maps.calibration import InverseMap

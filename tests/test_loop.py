@@ -12,12 +12,8 @@ import pytest
 
 from controllers import Disc, SphereWorld
 from stickslip_mj.closed_loop.episodes import make_sensing, run_physics
-from stickslip_mj.closed_loop.loop import (
-    LoopSettings,
-    commands_for,
-    path_jerkiness,
-    run_closed_loop,
-)
+from stickslip_mj.closed_loop.loop import LoopSettings, commands_for, run_closed_loop
+from stickslip_mj.closed_loop.loop_result import path_jerkiness
 from stickslip_mj.closed_loop.scenario import load_scenario
 from stickslip_mj.maps.calibration import InverseMap
 from stickslip_mj.physics.drive import Mode

@@ -11,7 +11,7 @@ import pytest
 from controllers import FavouredController, Saturation, WholeSpaceController, spanning_constant
 from controllers.directions import PHYSICS
 from controllers.laws import body_gradient
-from stickslip_mj.closed_loop.loop import LoopResult
+from stickslip_mj.closed_loop.loop_result import LoopResult
 from stickslip_mj.closed_loop.scenario import load_scenario
 from stickslip_mj.errors import UserError
 from stickslip_mj.maps.calibration import InverseMap

@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable
 
 from stickslip_mj import engine
-from stickslip_mj.closed_loop.loop import LoopResult
+from stickslip_mj.closed_loop.loop_result import LoopResult
 from stickslip_mj.closed_loop.scenario import PhysicsScenario
 from stickslip_mj.outputs import json_text
 from stickslip_mj.physics.drive import Axis, AxisCommand

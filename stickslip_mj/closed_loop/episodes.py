@@ -17,7 +17,8 @@ import numpy as np
 from controllers import CONTROLLERS, Controller, ScenarioError, SphereWorld, a_for_period
 from controllers.directions import PHYSICS
 from stickslip_mj.closed_loop.logs import CONTROL_LOG, write_control_log
-from stickslip_mj.closed_loop.loop import LoopResult, LoopSettings, Sensing, run_closed_loop
+from stickslip_mj.closed_loop.loop import LoopSettings, Sensing, run_closed_loop
+from stickslip_mj.closed_loop.loop_result import LoopResult
 from stickslip_mj.closed_loop.scenario import (
     LEARNED,
     PhysicsMultiScenario,

@@ -42,11 +42,11 @@ from stickslip_mj.closed_loop.logs import write_team_log
 from stickslip_mj.closed_loop.loop import (
     ClosedLoop,
     ControlInstant,
-    LoopResult,
     LoopSettings,
     Sensing,
     run_to_end,
 )
+from stickslip_mj.closed_loop.loop_result import LoopResult
 from stickslip_mj.closed_loop.scenario import PhysicsMultiScenario
 from stickslip_mj.errors import UserError
 from stickslip_mj.maps.calibration import DEFAULT_GRID, InverseMap, calibrate
