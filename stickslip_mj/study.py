@@ -45,7 +45,7 @@ from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.params import robot_preset
 from stickslip_mj.physics.trajectory import POSITION_MAX
 from stickslip_mj.progress import stages
-from stickslip_mj.sweep import Stored
+from stickslip_mj.resume import Stored
 
 if TYPE_CHECKING:
     from stickslip_mj.sweep import Sweeper
@@ -201,7 +201,7 @@ class RobotRow:
 
     @classmethod
     def stored(cls, task: RobotTask) -> Stored:
-        """What a kept row of ``task`` holds (sweep.Resumable): its seed, laws and ranges.
+        """What a kept row of ``task`` holds (resume.Resumable): its seed, laws and ranges.
 
         The seed and the laws are the task's; every array float64 (flags bool) of its shape;
         speeds within the physical bounds of ``fields`` (limits > 0); sum c in [0, 1] or NaN,

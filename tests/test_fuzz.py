@@ -445,8 +445,8 @@ def _study_store(folder: Path):
     """A resume store of a one-robot study with one kept row (made, not simulated)."""
     import numpy as np
 
+    from stickslip_mj.resume import ResumeStore
     from stickslip_mj.study import RobotRow, run_robot, study_settings, study_tasks
-    from stickslip_mj.sweep import ResumeStore
 
     settings = study_settings("physics_short", t_end=0.02, grid=2, axis_points=2)
     store = ResumeStore(folder, run_robot, study_tasks([0], settings), RobotRow,
@@ -494,8 +494,8 @@ def test_resume_task_files(data, study_store, tmp_path_factory):
 
     from stickslip_mj.errors import UserError
     from stickslip_mj.files import read_npz, write_npz
+    from stickslip_mj.resume import ResumeStore
     from stickslip_mj.study import RobotRow, run_robot
-    from stickslip_mj.sweep import ResumeStore
 
     draw = data.draw
     folder = tmp_path_factory.mktemp("edit") / "r"

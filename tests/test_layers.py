@@ -22,7 +22,7 @@ PACKAGE = ROOT / "stickslip_mj"
 LAYERS = {
     "errors": 0, "engine": 0, "resources": 0, "files": 0, "fields": 0, "header_fields": 0,
     "outputs": 0,
-    "progress": 0, "sweep": 0,
+    "progress": 0, "sweep": 0, "resume": 0,
     "physics": 1,
     "maps": 2, "validation": 2,
     "viz": 3,

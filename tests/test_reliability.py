@@ -32,8 +32,8 @@ from stickslip_mj.physics.drive import Axis, AxisCommand, Drive
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.params import get_preset
 from stickslip_mj.physics.trajectory import Trajectory
+from stickslip_mj.resume import ResumeStore
 from stickslip_mj.study import RobotRow, run_robot, study_settings, study_tasks
-from stickslip_mj.sweep import ResumeStore
 
 ROOT = Path(__file__).resolve().parents[1]
 STICKSLIP = Path(sys.executable).parent / "stickslip"

@@ -12,8 +12,8 @@ from matplotlib.collections import PathCollection
 
 from stickslip_mj import cli
 from stickslip_mj.physics.params import get_preset, robot_preset
+from stickslip_mj.resume import ResumeStore
 from stickslip_mj.study import RobotRow, StudyResult, study_settings, study_tasks
-from stickslip_mj.sweep import ResumeStore
 from stickslip_mj.viz.plots_study import plot_study
 
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from stickslip_mj import cli, sweep
+from stickslip_mj import cli, resume, sweep
 from stickslip_mj.errors import UserError
 from stickslip_mj.fields import Array, Exact, Text
 from stickslip_mj.maps.calibration import calibrate
@@ -126,8 +126,8 @@ class Toy:
     count: int
 
     @classmethod
-    def stored(cls, spec: int) -> sweep.Stored:
-        return sweep.Stored(
+    def stored(cls, spec: int) -> resume.Stored:
+        return resume.Stored(
             fields=(Text("label"), Exact("pair", [spec, "a"]), Exact("count", spec * 7)),
             arrays=(Array("value", (4,), dtype="float64"), Array("flags", (2,), dtype="bool")),
             tuples=("pair",))

@@ -27,7 +27,7 @@ from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, Mode
 from stickslip_mj.physics.model import BuiltModel
 from stickslip_mj.physics.sim import MAX_LIFT, run_open_loop
 from stickslip_mj.physics.trajectory import Trajectory
-from stickslip_mj.sweep import Stored
+from stickslip_mj.resume import Stored
 
 # Runs per batched call: bounds the memory of the recorded states (~15 MB per 110 ms run at the
 # default timing). Every run is independent, so the batch size does not change any result.
@@ -105,7 +105,7 @@ class Measured:
 
     @classmethod
     def stored(cls, spec: Any) -> Stored:
-        """What a kept measurement of ``spec`` (a task with ``drives``) holds (sweep.Resumable).
+        """What a kept measurement of ``spec`` (a task with ``drives``) holds (resume.Resumable).
 
         One row per drive of the task, float64; velocities within the physical bounds of
         ``fields``; the lift from 0 (a maximum over the run minus its first value) to the 1 mm
