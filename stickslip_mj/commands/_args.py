@@ -18,6 +18,8 @@ import tempfile
 
 from stickslip_mj.closed_loop.scenario import PhysicsScenario
 from stickslip_mj.errors import UserError
+from stickslip_mj.maps.constraint import DEFAULT_MARGIN
+from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.sim import check_record_size
 from stickslip_mj.sweep import MAX_THREADS
@@ -40,6 +42,22 @@ MAX_AXIS_POINTS = 100
 
 MAX_MARGIN = 10.0
 """Largest ``errormap --margin``: c_ij = (1 + margin) x the measured ratio, 11 times at this."""
+
+
+def add_constraint_options(p: argparse.ArgumentParser) -> None:
+    """Add ``--axis-points`` and ``--margin``: the favoured-direction sweep of (3)-(4)."""
+    p.add_argument("--axis-points", type=int, default=DEFAULT_AXIS_POINTS, metavar="M",
+                   help=f"speeds per favoured half-direction for (3)-(4) (default "
+                        f"{DEFAULT_AXIS_POINTS})")
+    p.add_argument("--margin", type=float, default=DEFAULT_MARGIN,
+                   help=f"c_ij = (1 + margin) * measured ratio (default {DEFAULT_MARGIN})")
+
+
+def constraint_options(args: argparse.Namespace) -> None:
+    """Refuse ``--axis-points`` or ``--margin`` out of bounds (:func:`add_constraint_options`)."""
+    integer("--axis-points", args.axis_points, low=2, high=MAX_AXIS_POINTS)
+    number("--margin", args.margin, low=0.0, high=MAX_MARGIN,
+           why="c_ij = (1 + margin) x the measured ratio")
 
 
 def _shown(value: object) -> str:

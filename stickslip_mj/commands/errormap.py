@@ -6,8 +6,7 @@ import argparse
 
 from stickslip_mj.commands import _args, _cost, _sweep
 from stickslip_mj.maps.calibration import InverseMap
-from stickslip_mj.maps.constraint import DEFAULT_MARGIN
-from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS, measure_errormap, plane_requests
+from stickslip_mj.maps.errormap import measure_errormap, plane_requests
 from stickslip_mj.maps.errormap_result import PLANES
 from stickslip_mj.maps.strategies import BEST_DRIVE, DRIVES
 from stickslip_mj.maps.tasks import swept_measure
@@ -33,11 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--span", type=float, nargs=2, metavar=("UA", "UB"),
                    help="half-widths of the plane, SI (m/s or rad/s); default the calibrated "
                         "limits")
-    p.add_argument("--axis-points", type=int, default=DEFAULT_AXIS_POINTS, metavar="M",
-                   help=f"points per favoured half-direction for (3)-(4) (default "
-                        f"{DEFAULT_AXIS_POINTS})")
-    p.add_argument("--margin", type=float, default=DEFAULT_MARGIN,
-                   help=f"c_ij = (1 + margin) * measured ratio (default {DEFAULT_MARGIN})")
+    _args.add_constraint_options(p)
     p.add_argument("--drive", default=BEST_DRIVE, choices=list(DRIVES),
                    help=f"how mixed requests share the channels: superposed per-axis sawtooths "
                         f"clipped at the rail, per-axis amplitudes kept within the rail "
@@ -53,9 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Measure, save and print; every argument and the output folder are checked first."""
     _args.integer("--grid", args.grid, low=2, high=_args.MAX_ERRORMAP_GRID)
-    _args.integer("--axis-points", args.axis_points, low=2, high=_args.MAX_AXIS_POINTS)
-    _args.number("--margin", args.margin, low=0.0, high=_args.MAX_MARGIN,
-                 why="c_ij = (1 + margin) x the measured ratio")
+    _args.constraint_options(args)
     _args.threads("--nthread", args.nthread)
     out = _args.output_dir("--out", args.out if args.out is not None
                            else f"errormap_{args.plane}")

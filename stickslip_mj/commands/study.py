@@ -14,8 +14,6 @@ from stickslip_mj.closed_loop.scenario import load_scenario
 from stickslip_mj.commands import _args, _cost, _sweep
 from stickslip_mj.errors import UserError
 from stickslip_mj.maps.calibration import DEFAULT_GRID
-from stickslip_mj.maps.constraint import DEFAULT_MARGIN
-from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS
 from stickslip_mj.outputs import json_text, output_set
 from stickslip_mj.progress import Progress
 from stickslip_mj.study import (
@@ -48,11 +46,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "[physics] t_end)")
     p.add_argument("--grid", type=int, default=DEFAULT_GRID, metavar="N",
                    help=f"calibration frequencies per half-direction (default {DEFAULT_GRID})")
-    p.add_argument("--axis-points", type=int, default=DEFAULT_AXIS_POINTS, metavar="M",
-                   help=f"speeds per favoured half-direction for (3)-(4) (default "
-                        f"{DEFAULT_AXIS_POINTS})")
-    p.add_argument("--margin", type=float, default=DEFAULT_MARGIN,
-                   help=f"c_ij = (1 + margin) * measured ratio (default {DEFAULT_MARGIN})")
+    _args.add_constraint_options(p)
     p.add_argument("--out", type=_args.path_arg, default=DEFAULT_OUT, metavar="DIR",
                    help=f"output folder (default {DEFAULT_OUT})")
     p.add_argument("--nthread", type=int, default=0,
@@ -66,9 +60,7 @@ def run(args: argparse.Namespace) -> int:
     """Check every argument, run the study, write and print it."""
     robots = _args.integer("--robots", args.robots, low=1, high=MAX_ROBOTS)
     _args.integer("--grid", args.grid, low=2, high=_args.MAX_CALIBRATION_GRID)
-    _args.integer("--axis-points", args.axis_points, low=2, high=_args.MAX_AXIS_POINTS)
-    _args.number("--margin", args.margin, low=0.0, high=_args.MAX_MARGIN,
-                 why="c_ij = (1 + margin) x the measured ratio")
+    _args.constraint_options(args)
     out = _args.output_dir("--out", args.out)
     scenario = load_scenario(args.scenario)
     if args.t_end is not None:
