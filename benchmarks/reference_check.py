@@ -32,7 +32,7 @@ from stickslip_mj.physics.drive import Axis, axis_weights, validate_stepping
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.params import Preset, get_preset
 from stickslip_mj.physics.sim import run_open_loop
-from stickslip_mj.validation import reference
+from stickslip_mj.validation import reference, reference_model
 from stickslip_mj.viz.plots import save_figure
 
 FREQUENCIES = (50, 100, 200, 350, 600, 1000, 1400, 2000)
@@ -155,7 +155,7 @@ def main() -> None:
     args = ap.parse_args()
     t_start = time.perf_counter()
     base = get_preset(args.preset)
-    presets = {"preset": base, "second": reference.with_tube_damping(base, args.damping)}
+    presets = {"preset": base, "second": reference_model.with_tube_damping(base, args.damping)}
     freqs = QUICK_FREQUENCIES if args.quick else FREQUENCIES
     amps = QUICK_AMPLITUDES if args.quick else AMPLITUDES
     sweeps = {}

@@ -19,6 +19,7 @@ from stickslip_mj.maps.stickslip_laws import DriveSetting, flyback_threshold
 from stickslip_mj.physics.drive import Axis, AxisCommand, Drive, axis_weights
 from stickslip_mj.physics.params import get_preset
 from stickslip_mj.validation import reference as ref
+from stickslip_mj.validation import reference_model as model
 
 NOMINAL = get_preset("nominal")
 G = 9.81
@@ -40,9 +41,9 @@ MUJOCO_TOLERANCE = {(50.0, 150.0): 0.005, (150.0, 20.0): 0.005, (300.0, 40.0): 0
 MUJOCO_TIMING = Timing(soft_start=0.03, settle=0.03, window=0.03)
 
 
-def free_slider(mass: float, mu: float, force_per_volt: float = 0.0) -> ref.Lumped:
+def free_slider(mass: float, mu: float, force_per_volt: float = 0.0) -> model.Lumped:
     """A foot of mass ``mass`` on no spring, no damper, friction mu*mass*g; platform unused."""
-    return ref.Lumped(platform_mass=1.0, leg_mass=mass, stiffness=0.0, damping=0.0,
+    return model.Lumped(platform_mass=1.0, leg_mass=mass, stiffness=0.0, damping=0.0,
                       force_per_volt=force_per_volt, tau=math.inf,
                       friction_bound=mu * mass * G)
 
@@ -58,17 +59,17 @@ def test_slip_phase_matches_the_closed_form():
     mu, v0 = 0.15, 0.02
     lp = free_slider(0.03, mu)
     t_stop = v0 / (mu * G)
-    st = ref.State(t=0.0, x=0.0, v=0.0, s=0.0, w=v0, vf=0.0, mode=1)
-    tally = ref.Tally()
-    ref.advance(lp, st, 0.5 * t_stop, 0.0, 0.0, atol=ATOL, tally=tally)
+    st = model.State(t=0.0, x=0.0, v=0.0, s=0.0, w=v0, vf=0.0, mode=1)
+    tally = model.Tally()
+    model.advance(lp, st, 0.5 * t_stop, 0.0, 0.0, atol=ATOL, tally=tally)
     t = 0.5 * t_stop
     assert st.s == pytest.approx(v0 * t - mu * G * t**2 / 2, rel=1e-8)
     assert st.w == pytest.approx(v0 - mu * G * t, rel=1e-8)
     assert st.mode == 1
-    ref.advance(lp, st, 2 * t_stop, 0.0, 0.0, atol=ATOL, tally=tally)
+    model.advance(lp, st, 2 * t_stop, 0.0, 0.0, atol=ATOL, tally=tally)
     assert st.s == pytest.approx(v0**2 / (2 * mu * G), rel=1e-8)
     assert tally.slip_time == pytest.approx(t_stop, rel=1e-8)
-    assert st.mode == ref.STUCK and st.w == 0.0
+    assert st.mode == model.STUCK and st.w == 0.0
 
 
 def test_slip_under_a_constant_force_then_stick():
@@ -78,28 +79,28 @@ def test_slip_under_a_constant_force_then_stick():
     lp = free_slider(m, mu, force_per_volt=1.0)
     push = 0.5 * mu * m * G  # F_a = force_per_volt * v_f with v_f held (tau = inf)
     dec = (mu * m * G - push) / m
-    st = ref.State(t=0.0, x=0.0, v=0.0, s=0.0, w=v0, vf=push, mode=1)
-    ref.advance(lp, st, 3 * v0 / dec, 0.0, 0.0, atol=ATOL)
+    st = model.State(t=0.0, x=0.0, v=0.0, s=0.0, w=v0, vf=push, mode=1)
+    model.advance(lp, st, 3 * v0 / dec, 0.0, 0.0, atol=ATOL)
     assert st.s == pytest.approx(v0**2 / (2 * dec), rel=1e-8)
-    assert st.mode == ref.STUCK
+    assert st.mode == model.STUCK
 
 
 def test_stuck_feet_below_the_bound_do_not_move():
     # Nominal lumped robot at rest, a held actuator force of half the friction bound applied at
     # once: the platform rings on the legs, the needed friction M_p X'' starts at -F_a and only
     # rings down from there (|F| <= F_a < F_max), so the foot must not move at all: exactly 0.
-    lp = ref.Lumped.of(NOMINAL)
+    lp = model.Lumped.of(NOMINAL)
     lp = dataclasses.replace(lp, tau=math.inf)
     vf = 0.5 * lp.friction_bound / lp.force_per_volt
-    st = ref.State(t=0.0, x=0.0, v=0.0, s=0.0, w=0.0, vf=vf)
-    assert ref.needed_friction(lp, st.vector()) == pytest.approx(-0.5 * lp.friction_bound)
-    tally = ref.Tally()
-    ref.advance(lp, st, 0.05, 0.0, 0.0, atol=ref._tolerances(lp, NOMINAL), tally=tally)
-    assert st.s == 0.0 and st.w == 0.0 and st.mode == ref.STUCK
+    st = model.State(t=0.0, x=0.0, v=0.0, s=0.0, w=0.0, vf=vf)
+    assert model.needed_friction(lp, st.vector()) == pytest.approx(-0.5 * lp.friction_bound)
+    tally = model.Tally()
+    model.advance(lp, st, 0.05, 0.0, 0.0, atol=ref._tolerances(lp, NOMINAL), tally=tally)
+    assert st.s == 0.0 and st.w == 0.0 and st.mode == model.STUCK
     assert tally.slip_time == 0.0 and tally.switches == 0
     # ...while 1.5 times the bound breaks it loose at once, along the push (+x).
-    st = ref.State(t=0.0, x=0.0, v=0.0, s=0.0, w=0.0, vf=3 * vf)
-    ref.advance(lp, st, 1e-4, 0.0, 0.0, atol=ref._tolerances(lp, NOMINAL))
+    st = model.State(t=0.0, x=0.0, v=0.0, s=0.0, w=0.0, vf=3 * vf)
+    model.advance(lp, st, 1e-4, 0.0, 0.0, atol=ref._tolerances(lp, NOMINAL))
     assert st.s > 0.0
 
 
@@ -110,7 +111,7 @@ def test_waveform_matches_the_drive(f, a, direction):
     # samples must be the continuous waveform to rounding of the phase (n * eps ~ 1e-12 V);
     # with the 16-bit DAC within half a step (lsb / 2) of it.
     robot, amp = NOMINAL.robot, NOMINAL.amplifier
-    saw = ref.Sawtooth.of(f, a, amp, direction)
+    saw = model.Sawtooth.of(f, a, amp, direction)
     dt, n = 1e-6, 5000
     t = dt * np.arange(1, n + 1)
     expect = np.outer(saw.value(t), axis_weights(robot)[0])
@@ -138,7 +139,7 @@ def test_standard_point_is_sensible(standard):
     # share (the platform moving at the stuck feet's ramp speed for the whole period).
     r = standard
     stroke = NOMINAL.robot.stroke
-    ramp = ref.Sawtooth.of(100.0, 150.0, NOMINAL.amplifier).ramp
+    ramp = model.Sawtooth.of(100.0, 150.0, NOMINAL.amplifier).ramp
     assert 0.9 * stroke < r.step_per_cycle < stroke / ramp
     assert ref.step_per_cycle(NOMINAL, "x", 100.0, 150.0) == r.step_per_cycle
     # Settled: the foot's and the platform's mean steps agree as the settling criterion says.
@@ -172,7 +173,7 @@ def test_below_the_quasi_static_threshold_no_step(nominal):
 
 
 def test_zero_step_amplitude_is_where_the_feet_break_loose():
-    lp = ref.Lumped.of(NOMINAL)
+    lp = model.Lumped.of(NOMINAL)
     a0 = ref.zero_step_amplitude(NOMINAL, 500.0, xtol=1e-6)
     # By construction the held feet need exactly the bound there (root-finder tolerance).
     assert ref.peak_stuck_friction(NOMINAL, 500.0, a0) == pytest.approx(lp.friction_bound,
@@ -180,12 +181,12 @@ def test_zero_step_amplitude_is_where_the_feet_break_loose():
     # Just below: the periodic stuck motion is admissible and the run never slips; 1% above, the
     # feet slip within a few cycles of starting on that (inadmissible) motion.
     assert ref.simulate(NOMINAL, "x", 500.0, 0.999 * a0).slip_fraction == 0.0
-    saw = ref.Sawtooth.of(500.0, 1.01 * a0, NOMINAL.amplifier)
+    saw = model.Sawtooth.of(500.0, 1.01 * a0, NOMINAL.amplifier)
     atol = ref._tolerances(lp, NOMINAL)
-    st, tally = ref.initial_state(lp, saw, atol), ref.Tally()
+    st, tally = ref.initial_state(lp, saw, atol), model.Tally()
     for c in range(3):
         for _t0, t1, v0, slope in saw.pieces(c):
-            ref.advance(lp, st, t1, v0, slope, atol=atol, tally=tally)
+            model.advance(lp, st, t1, v0, slope, atol=atol, tally=tally)
     assert tally.slip_time > 0.0
 
 
@@ -203,9 +204,9 @@ def test_refuses_what_it_cannot_reduce():
 
 
 def test_with_tube_damping_sets_what_the_model_uses():
-    p = ref.with_tube_damping(NOMINAL, 0.5)
+    p = model.with_tube_damping(NOMINAL, 0.5)
     assert p.robot.tube_damping == pytest.approx(0.5, rel=1e-12)
-    assert ref.Lumped.of(p).damping == pytest.approx(1.5, rel=1e-12)
+    assert model.Lumped.of(p).damping == pytest.approx(1.5, rel=1e-12)
 
 
 def test_mujoco_agrees_with_the_reference(nominal):

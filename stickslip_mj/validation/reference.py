@@ -71,24 +71,12 @@ from stickslip_mj.physics.drive import Axis, validate_stepping
 from stickslip_mj.physics.params import Preset, get_preset
 from stickslip_mj.validation.reference_model import (
     RTOL,
-    STUCK,
     Lumped,
     Sawtooth,
     State,
     Tally,
     advance,
-    needed_friction,
-    with_tube_damping,
 )
-
-# The model's names stay reachable here, where the runs built on it are (the tests and the
-# benchmarks read both through this module).
-__all__ = [
-    "MAX_CYCLES", "RTOL", "SETTLE_RTOL", "STUCK", "Lumped", "ReferenceResult", "Sawtooth",
-    "State", "Tally", "Trace", "advance", "initial_state", "needed_friction",
-    "peak_stuck_friction", "quasi_static_threshold", "simulate", "step_per_cycle",
-    "stuck_orbit", "with_tube_damping", "zero_step_amplitude",
-]
 
 SETTLE_RTOL = 1e-4  # two consecutive windows' mean steps agree to this share
 MAX_CYCLES = 4000  # give up (SimulationError) when not settled after this many cycles
