@@ -40,7 +40,7 @@ from stickslip_mj.header_fields import (
 __all__ = [
     "ENGINE", "FREQUENCY_MAX", "ISO_DATE", "SPEED_MAX", "SPIN_MAX", "TIMESTEP_MAX", "TIME_MAX",
     "VELOCITY_MAX", "VELOCITY_MIN", "VELOCITY_UNITS", "VOLTAGE_MAX", "Array", "Check", "Exact",
-    "Num", "Numbers", "Records", "Schema", "Section", "Text",
+    "Num", "Numbers", "Records", "Schema", "Section", "Text", "velocities",
 ]
 
 # Physical bounds shared by every file type (each file type adds its own).
@@ -169,6 +169,24 @@ Check = Callable[[dict, dict[str, np.ndarray]], "str | None"]
 _VERSION = dict(pattern=r"[0-9][0-9A-Za-z.+!_-]*", describe="a version number")
 ENGINE = Section(engine.FIELD, tuple(Text(k, **_VERSION) for k in ("mujoco", "numpy", "scipy")),
                  required=False)
+
+
+def velocities(name: str, shape: tuple[int | str, ...], *, signed: bool = True,
+               **options: Any) -> Array:
+    """An array of body velocities (last axis x, y, theta) within the physical bounds.
+
+    Args:
+        name: the entry's name.
+        shape: its shape, the last axis of size 3.
+        signed: velocities of either sign, within +-:data:`VELOCITY_MAX`; False for magnitudes
+            (a spread, a limit), from 0.
+        options: the other fields of :class:`Array` (``dtype``, ``required``, ...).
+
+    Returns:
+        The entry, in m/s, m/s, rad/s.
+    """
+    return Array(name, shape, VELOCITY_MIN if signed else 0, VELOCITY_MAX, VELOCITY_UNITS,
+                 **options)
 
 
 @dataclass(frozen=True)

@@ -44,14 +44,12 @@ from stickslip_mj.fields import (
     FREQUENCY_MAX,
     ISO_DATE,
     TIME_MAX,
-    VELOCITY_MAX,
-    VELOCITY_MIN,
-    VELOCITY_UNITS,
     Array,
     Num,
     Schema,
     Section,
     Text,
+    velocities,
 )
 from stickslip_mj.files import remake, shipped, write_npz
 from stickslip_mj.maps.measure import Measured, Timing, measure
@@ -428,11 +426,9 @@ def schema(built: BuiltModel) -> Schema:
         arrays=(
             Array("frequency", ("n",), 0, FREQUENCY_MAX, "Hz", increasing=True,
                   dtype="float64"),
-            Array("velocity", (6, "n", 3), VELOCITY_MIN, VELOCITY_MAX, VELOCITY_UNITS,
-                  dtype="float64"),
-            Array("repeat", (6, "n", 3), 0, VELOCITY_MAX, VELOCITY_UNITS, dtype="float64"),
-            Array("scan_velocity", (6, 3), VELOCITY_MIN, VELOCITY_MAX, VELOCITY_UNITS,
-                  dtype="float64"),
+            velocities("velocity", (6, "n", 3), dtype="float64"),
+            velocities("repeat", (6, "n", 3), signed=False, dtype="float64"),
+            velocities("scan_velocity", (6, 3), dtype="float64"),
         ),
         checks=(band,),
     )

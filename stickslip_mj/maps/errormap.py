@@ -126,15 +126,8 @@ def measure_constraint(built: BuiltModel, inverse: InverseMap, *,
                        drive: str | DriveStrategy = DEFAULT_DRIVE) -> Constraint:
     """Measure (3)-(4) alone: the favoured-direction sweep of :func:`measure_errormap`, no plane.
 
-    Args:
-        built: the physics model (the one ``inverse`` was calibrated on).
-        inverse: the inverse map.
-        axis_points: points per favoured half-direction, >= 2.
-        margin: see :func:`favoured_constraint`.
-        nthread: worker threads (0: all cores).
-        progress: called with the share done.
-        measurer: see :func:`measure_requests`.
-        drive: see :func:`measure_requests`.
+    The arguments are those of :func:`measure_errormap` without the plane's (``plane``, ``n``,
+    ``span``).
 
     Returns:
         u_max and c.
@@ -160,7 +153,7 @@ def measure_errormap(built: BuiltModel, inverse: InverseMap, plane: str, n: int,
         n: grid points per axis, >= 2.
         span: half-widths of the plane (default the calibrated limits), SI.
         axis_points: points per favoured half-direction for (3)-(4), >= 2.
-        margin: see :func:`favoured_constraint`.
+        margin: see :func:`~stickslip_mj.maps.constraint.favoured_constraint`.
         nthread: worker threads (0: all cores).
         progress: called with the share done.
         measurer: see :func:`measure_requests`.

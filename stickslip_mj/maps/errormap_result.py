@@ -18,7 +18,6 @@ from stickslip_mj.fields import (
     ISO_DATE,
     SPIN_MAX,
     VELOCITY_MAX,
-    VELOCITY_MIN,
     VELOCITY_UNITS,
     Array,
     Exact,
@@ -27,6 +26,7 @@ from stickslip_mj.fields import (
     Schema,
     Section,
     Text,
+    velocities,
 )
 from stickslip_mj.files import remake, shipped
 from stickslip_mj.maps.calibration import TIMING
@@ -247,12 +247,12 @@ SCHEMA = Schema(
     arrays=(
         Array("grid_a", ("na",), -SPIN_MAX, SPIN_MAX, increasing=True),
         Array("grid_b", ("nb",), -SPIN_MAX, SPIN_MAX, increasing=True),
-        Array("requested", ("na", "nb", 3), VELOCITY_MIN, VELOCITY_MAX, VELOCITY_UNITS),
-        Array("performed", ("na", "nb", 3), VELOCITY_MIN, VELOCITY_MAX, VELOCITY_UNITS),
-        Array("axis_requested", ("m", 3), VELOCITY_MIN, VELOCITY_MAX, VELOCITY_UNITS),
-        Array("axis_performed", ("m", 3), VELOCITY_MIN, VELOCITY_MAX, VELOCITY_UNITS),
-        Array("axis_spread", ("m", 3), 0, VELOCITY_MAX, VELOCITY_UNITS),
-        Array("u_max", (3,), 0, VELOCITY_MAX, VELOCITY_UNITS),
+        velocities("requested", ("na", "nb", 3)),
+        velocities("performed", ("na", "nb", 3)),
+        velocities("axis_requested", ("m", 3)),
+        velocities("axis_performed", ("m", 3)),
+        velocities("axis_spread", ("m", 3), signed=False),
+        velocities("u_max", (3,), signed=False),
         Array("c", (3, 3), 0, None, nan_ok=True),
         Array("c_scaled", (3, 3), 0, 1, nan_ok=True),
     ),

@@ -45,13 +45,11 @@ from controllers import HalfDirections, cube_directions, spanning_constant
 from stickslip_mj.errors import UserError
 from stickslip_mj.fields import (
     ISO_DATE,
-    VELOCITY_MAX,
-    VELOCITY_MIN,
-    VELOCITY_UNITS,
     Array,
     Num,
     Schema,
     Text,
+    velocities,
 )
 from stickslip_mj.files import remake, shipped
 from stickslip_mj.maps.calibration import TIMING, InverseMap
@@ -196,12 +194,12 @@ SCHEMA = Schema(
         ),
     ),
     arrays=(
-        Array("requested", ("n", 3), VELOCITY_MIN, VELOCITY_MAX, VELOCITY_UNITS, dtype="float64"),
-        Array("performed", ("n", 3), VELOCITY_MIN, VELOCITY_MAX, VELOCITY_UNITS, dtype="float64"),
-        Array("spread", ("n", 3), 0, VELOCITY_MAX, VELOCITY_UNITS, dtype="float64"),
+        velocities("requested", ("n", 3), dtype="float64"),
+        velocities("performed", ("n", 3), dtype="float64"),
+        velocities("spread", ("n", 3), signed=False, dtype="float64"),
         Array("direction", ("n",), -1, len(PATTERNS) - 1, dtype="int64"),
         Array("share", ("n",), 0, 1, dtype="float64"),
-        Array("u_scale", (3,), 0, VELOCITY_MAX, VELOCITY_UNITS, dtype="float64"),
+        velocities("u_scale", (3,), signed=False, dtype="float64"),
     ),
     minimum={"n": 8},
     checks=(_check_rows,),
