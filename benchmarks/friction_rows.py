@@ -28,7 +28,13 @@ import numpy as np
 from mujoco import rollout
 
 from stickslip_mj.physics.drive import axis_weights
-from stickslip_mj.physics.model import FOOT_GEOMS, FOOT_PAIRS, BuiltModel, build_model
+from stickslip_mj.physics.model import (
+    FOOT_GEOMS,
+    FOOT_PAIRS,
+    BuiltModel,
+    build_model,
+    friction_row_gains,
+)
 from stickslip_mj.physics.params import get_preset
 from stickslip_mj.physics.sim import settled_state
 
@@ -53,14 +59,7 @@ def _data(built: BuiltModel, state: np.ndarray) -> mujoco.MjData:
 
 def friction_gain(built: BuiltModel) -> float:
     """The largest friction-row gain b dt A / (A + R) at rest, from MuJoCo's constraint data."""
-    m = built.model
-    d = _data(built, settled_state(built))
-    jac = d.efc_J.reshape(d.nefc, m.nv)
-    minv_jt = np.zeros_like(jac)
-    mujoco.mj_solveM(m, d, minv_jt, jac)
-    a = np.einsum("ij,ij->i", jac, minv_jt)
-    g = d.efc_KBIP[:, 1] * m.opt.timestep * a / (a + d.efc_R)
-    return float(max(g[d.contact.efc_address[c] + j] for c in range(d.ncon) for j in (1, 2)))
+    return float(friction_row_gains(built.model, _data(built, settled_state(built))).max())
 
 
 def at_rest(built: BuiltModel, duration: float = 0.01) -> tuple[float, float]:

@@ -1,10 +1,14 @@
 """Shared fixtures: compiled models of the presets (built once per session), the EGL check, the
-console script run in this process."""
+console script run in this process, the refusal of broken data files."""
 
 from __future__ import annotations
 
+import pathlib
+from collections.abc import Callable
+
 import pytest
 
+from stickslip_mj.errors import UserError
 from stickslip_mj.physics.model import build_model
 
 
@@ -49,3 +53,23 @@ def cli(capsys):
         return rc, out, err
 
     return run
+
+
+@pytest.fixture
+def refuses_broken(tmp_path):
+    """``check(load, path, keep)``: ``load`` refuses a broken copy of the data file ``path``.
+
+    A missing file ("does not exist"), one that is not a zip archive, and ``path`` cut to its
+    first ``keep`` bytes ("corrupt"), each a :class:`~stickslip_mj.errors.UserError`.
+    """
+
+    def check(load: Callable[[pathlib.Path], object], path: pathlib.Path, keep: int) -> None:
+        with pytest.raises(UserError, match="does not exist"):
+            load(tmp_path / "none.npz")
+        for name, data in (("bad.npz", b"not a zip file"),
+                           ("cut.npz", pathlib.Path(path).read_bytes()[:keep])):
+            (tmp_path / name).write_bytes(data)
+            with pytest.raises(UserError, match="corrupt"):
+                load(tmp_path / name)
+
+    return check

@@ -135,7 +135,7 @@ def test_save_load_round_trip(tmp_path, built, inv):
     assert [x.name for x in tmp_path.iterdir()] == ["m.npz"]  # no temporary left behind
 
 
-def test_load_refuses_foreign_and_broken_files(tmp_path, built):
+def test_load_refuses_foreign_and_broken_files(built, refuses_broken):
     path = shipped("map", PRESET)
     with pytest.raises(UserError, match="calibrated on model files"):
         InverseMap.load(path, dataclasses.replace(built, model_hash="0" * 64))
@@ -150,16 +150,7 @@ def test_load_refuses_foreign_and_broken_files(tmp_path, built):
     assert "solver" not in InverseMap.load(path, built).provenance["numerics"]
     with pytest.raises(UserError, match="other numerical settings"):
         InverseMap.load(path, build_model(built.preset.with_numerics(solver="PGS")))
-    with pytest.raises(UserError, match="does not exist"):
-        InverseMap.load(tmp_path / "none.npz", built)
-    bad = tmp_path / "bad.npz"
-    bad.write_bytes(b"not a zip file")
-    with pytest.raises(UserError, match="corrupt"):
-        InverseMap.load(bad, built)
-    cut = tmp_path / "cut.npz"
-    cut.write_bytes(path.read_bytes()[:2000])
-    with pytest.raises(UserError, match="corrupt"):
-        InverseMap.load(cut, built)
+    refuses_broken(lambda p: InverseMap.load(p, built), path, keep=2000)
 
 
 def _cli(*args):

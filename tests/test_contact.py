@@ -19,7 +19,13 @@ import pytest
 from mujoco import rollout
 
 from stickslip_mj.physics.drive import axis_weights
-from stickslip_mj.physics.model import FOOT_GEOMS, FOOT_PAIRS, FRICTION_GAIN, build_model
+from stickslip_mj.physics.model import (
+    FOOT_GEOMS,
+    FOOT_PAIRS,
+    FRICTION_GAIN,
+    build_model,
+    friction_row_gains,
+)
 from stickslip_mj.physics.sim import settled_state
 
 G = 9.81
@@ -152,20 +158,14 @@ def test_held_feet_stick_every_step(nominal):
 
 def test_friction_rows_stick_in_one_step(nominal, as_built):
     """The friction rows' closed-loop gain per step, read off MuJoCo's own constraint data at
-    rest (b dt A_t / (A_t + R_f), model.friction_solref), is the design's FRICTION_GAIN: below 2,
-    where a row would overshoot every step. Each robot's rows use its foot0's A_t; the as-built
-    centre-of-mass offset moves the other feet's A_t by 2e-4 (measured), tolerance 1e-3."""
+    rest (b dt A_t / (A_t + R_f), model.friction_row_gains), is the design's FRICTION_GAIN
+    (model.friction_solref): below 2, where a row would overshoot every step. Each robot's rows
+    use its foot0's A_t; the as-built centre-of-mass offset moves the other feet's A_t by 2e-4
+    (measured), tolerance 1e-3."""
     for built in (nominal, as_built):
-        m = built.model
-        d = _state_data(built, settled_state(built))
-        jac = d.efc_J.reshape(d.nefc, m.nv)
-        minv_jt = np.zeros_like(jac)
-        mujoco.mj_solveM(m, d, minv_jt, jac)
-        a = np.einsum("ij,ij->i", jac, minv_jt)
-        gain = d.efc_KBIP[:, 1] * m.opt.timestep * a / (a + d.efc_R)
-        rows = [d.contact.efc_address[c] + j for c in range(d.ncon) for j in (1, 2)]
-        assert len(rows) == 6
-        np.testing.assert_allclose(gain[rows], FRICTION_GAIN, rtol=1e-3)
+        gain = friction_row_gains(built.model, _state_data(built, settled_state(built)))
+        assert gain.shape == (3, 2)  # three feet, two friction rows each
+        np.testing.assert_allclose(gain, FRICTION_GAIN, rtol=1e-3)
 
 
 def test_stuck_feet_do_not_creep(nominal):

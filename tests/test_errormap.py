@@ -162,19 +162,14 @@ def test_surrogate_refuses_mixed_robots():
         SurrogateError([a, a])
 
 
-def test_errormap_file_round_trip_and_corruption(tmp_path):
+def test_errormap_file_round_trip_and_corruption(tmp_path, refuses_broken):
     m = _fake_map()
     p = m.save(tmp_path / "errormap.npz")
     back = ErrorMapResult.load(p)
     np.testing.assert_array_equal(back.performed, m.performed)
     np.testing.assert_array_equal(back.u_max, m.u_max)
     assert isinstance(back.constraint, Constraint)
-    bad = tmp_path / "bad.npz"
-    bad.write_bytes(p.read_bytes()[:500])
-    with pytest.raises(UserError, match="corrupt"):
-        ErrorMapResult.load(bad)
-    with pytest.raises(UserError, match="does not exist"):
-        ErrorMapResult.load(tmp_path / "nope.npz")
+    refuses_broken(ErrorMapResult.load, p, keep=500)
 
 
 def test_plots_return_artists():

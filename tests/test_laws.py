@@ -25,6 +25,15 @@ ROOT = Path(__file__).resolve().parents[1]
 SCEN = load_scenario(ROOT / "scenarios" / "paper_sim.toml")
 
 
+def any_favoured_law(test):
+    """A property over random worlds, goals and limits (setup) and every favoured-law variant."""
+    return settings(max_examples=40, deadline=None)(given(
+        seed=st.integers(0, 2**32 - 1),
+        argmax=st.sampled_from(list(Argmax)),
+        shaping=st.sampled_from(list(Shaping)),
+    )(test))
+
+
 def setup(seed):
     rng = np.random.default_rng(seed)
     world = random_world(rng)
@@ -36,12 +45,7 @@ def setup(seed):
     return rng, nav, q, u_max, a
 
 
-@settings(max_examples=40, deadline=None)
-@given(
-    seed=st.integers(0, 2**32 - 1),
-    argmax=st.sampled_from(list(Argmax)),
-    shaping=st.sampled_from(list(Shaping)),
-)
+@any_favoured_law
 def test_corollary_1_inputs_within_limits(seed, argmax, shaping):
     _, nav, q, u_max, a = setup(seed)
     u, j = FavouredController(nav, u_max, a, argmax, shaping).commands(q)
@@ -105,12 +109,7 @@ def admissible_error(rng, u_max, scaled):
     return e, c
 
 
-@settings(max_examples=40, deadline=None)
-@given(
-    seed=st.integers(0, 2**32 - 1),
-    argmax=st.sampled_from(list(Argmax)),
-    shaping=st.sampled_from(list(Shaping)),
-)
+@any_favoured_law
 def test_proposition_1_phi_decreases_under_admissible_errors(seed, argmax, shaping):
     rng, nav, q, u_max, a = setup(seed)
     ctrl = FavouredController(nav, u_max, a, argmax, shaping)

@@ -89,7 +89,7 @@ def test_a_mujoco_warning_is_an_error_not_a_result(nominal):
         runner.step(np.zeros((100, 6)))
 
 
-def test_trajectory_round_trip_and_corrupt_files(nominal, tmp_path):
+def test_trajectory_round_trip_and_corrupt_files(nominal, tmp_path, refuses_broken):
     (tr,) = run_open_loop(nominal, {Axis.X: AxisCommand.stepping(800, 150, 1)}, 0.002,
                           contacts=True)
     assert tr.contact_force.shape == (len(tr), 3, 3)
@@ -104,12 +104,7 @@ def test_trajectory_round_trip_and_corrupt_files(nominal, tmp_path):
     np.testing.assert_array_equal(back.pose, tr.pose)
     assert back.meta["preset"] == "nominal"
     assert not list(tmp_path.glob(".*tmp"))  # nothing half-written left behind
-    bad = tmp_path / "bad.npz"
-    bad.write_bytes(path.read_bytes()[:200])
-    with pytest.raises(UserError, match="corrupt"):
-        Trajectory.load(bad)
-    with pytest.raises(UserError, match="does not exist"):
-        Trajectory.load(tmp_path / "none.npz")
+    refuses_broken(Trajectory.load, path, keep=200)
 
 
 def test_non_positive_duration_is_refused(nominal):

@@ -297,6 +297,22 @@ def friction_solref(model: mujoco.MjModel, preset: Preset, prefix: str = ""
     return k, -b * d
 
 
+def friction_row_gains(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """Each contact's two friction rows' closed-loop gain per step, b dt A / (A + R), (ncon, 2).
+
+    Read off MuJoCo's own constraint data at ``data``'s state (after ``mj_forward``, dense
+    Jacobian): A the row's inverse inertia J M^-1 J^T, R its regulariser ``efc_R`` and b its
+    damping ``efc_KBIP[:, 1]``. The design sets it to FRICTION_GAIN (:func:`friction_solref`).
+    """
+    jac = data.efc_J.reshape(data.nefc, model.nv)
+    minv_jt = np.zeros_like(jac)
+    mujoco.mj_solveM(model, data, minv_jt, jac)
+    a = np.einsum("ij,ij->i", jac, minv_jt)
+    gain = data.efc_KBIP[:, 1] * model.opt.timestep * a / (a + data.efc_R)
+    rows = [[data.contact.efc_address[c] + j for j in (1, 2)] for c in range(data.ncon)]
+    return gain[np.array(rows, dtype=int).reshape(-1, 2)]
+
+
 def finish_model(model: mujoco.MjModel, robots: Preset | Sequence[RobotSlot]) -> None:
     """Set what needs the compiled model: the contact of every robot's feet on the plate.
 
