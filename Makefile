@@ -54,7 +54,7 @@ lint: setup
 	$(BIN)/ruff check .
 
 bench: setup
-	$(BIN)/python benchmarks/stickslip_laws.py
+	$(BIN)/python benchmarks/locomotion.py
 	$(BIN)/python benchmarks/convergence.py
 	$(BIN)/python benchmarks/overhead.py
 	$(BIN)/python benchmarks/sensitivity.py

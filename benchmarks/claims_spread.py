@@ -70,7 +70,7 @@ def onset_rows(timestep: float | None = None, robot=None) -> dict[str, float]:
     """
     import dataclasses
 
-    from stickslip_mj.errors import UserError
+    from stickslip_mj.core.errors import UserError
     from stickslip_mj.physics.drive import Axis
     from stickslip_mj.physics.model import build_model
     from stickslip_mj.physics.params import get_preset
@@ -128,8 +128,8 @@ def drake_column() -> dict:
     """The rows Drake can measure (nominal robot), as engine_drift's ``measure_here`` names them."""
     import time
 
+    from stickslip_mj.maps.locomotion import DriveSetting, amplitude_sweep
     from stickslip_mj.maps.measure import Timing
-    from stickslip_mj.maps.stickslip_laws import DriveSetting, amplitude_sweep
     from stickslip_mj.physics.drive import Axis
     from stickslip_mj.validation import cross_engine as ce
     from stickslip_mj.validation import drake_model

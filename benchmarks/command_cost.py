@@ -2,7 +2,7 @@
 
 Runs small ``calibrate``, ``errormap`` and ``study`` jobs on one thread as subprocesses and
 prints, for each, the estimate the command makes (simulated s x
-:data:`stickslip_mj.commands._cost.SIM_COST_S`) beside the child's CPU time (user + sys, which
+:data:`stickslip_mj.cli._cost.SIM_COST_S`) beside the child's CPU time (user + sys, which
 a loaded machine inflates less than wall time) and their ratio. The CPU time includes the ~3 s
 of imports and model building of every command, so the smallest jobs read high. Usage::
 
@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from stickslip_mj.commands import _cost
+from stickslip_mj.cli import _cost
 
 ROOT = Path(__file__).resolve().parents[1]
 # (name, argv, --out, runs, closed-loop s): the estimate is _cost's, as the command makes it.

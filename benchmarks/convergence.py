@@ -17,7 +17,8 @@ table gives the rows at the default timestep and impratio against the default: t
 all four drives, and their cost as a ratio to the default's from short measurements of each
 setting taken in turn (interleaved, CPU time, median over ROUNDS), which is the cost to compare; the
 default repeated as a row of its own (Newton, tolerance 1e-10) shows that ratio's noise. The
-per-step contact behaviour (feet at rest stick every step, tests/test_contact.py) is a separate
+per-step contact behaviour (feet at rest stick every step, tests/physics/test_contact.py) is a
+separate
 requirement for adopting a setting: `--contact` prints it for the solver rows.
 
     python benchmarks/convergence.py [--quick] [--contact] [--cost-only]
@@ -32,8 +33,8 @@ import mujoco
 import numpy as np
 from friction_rows import at_rest  # per step at rest at 0 V (benchmarks/friction_rows.py)
 
+from stickslip_mj.maps.locomotion import DriveSetting
 from stickslip_mj.maps.measure import Timing, measure
-from stickslip_mj.maps.stickslip_laws import DriveSetting
 from stickslip_mj.physics.drive import Axis
 from stickslip_mj.physics.model import BuiltModel, build_model
 from stickslip_mj.physics.params import SOLVERS, Numerics, get_preset

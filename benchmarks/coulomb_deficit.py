@@ -19,8 +19,8 @@ import time
 import numpy as np
 from friction_rows import old_rows
 
+from stickslip_mj.maps.locomotion import DriveSetting
 from stickslip_mj.maps.measure import measure
-from stickslip_mj.maps.stickslip_laws import DriveSetting
 from stickslip_mj.physics.drive import Axis
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.params import get_preset

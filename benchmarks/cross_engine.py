@@ -34,6 +34,8 @@ import time
 import numpy as np
 from coulomb_deficit import rocking_off
 
+from stickslip_mj.figures.cross_engine import cross_engine_figure
+from stickslip_mj.figures.plots import save_figure
 from stickslip_mj.maps.calibration import InverseMap
 from stickslip_mj.maps.errormap import measure_requests, plane_requests
 from stickslip_mj.physics.drive import Axis
@@ -41,8 +43,6 @@ from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.params import get_preset
 from stickslip_mj.validation import cross_engine as ce
 from stickslip_mj.validation import drake_model as dm
-from stickslip_mj.viz.plots import save_figure
-from stickslip_mj.viz.plots_cross_engine import cross_engine_figure
 
 X, TH = Axis.X, Axis.THETA
 CONVERGENCE = (ce.DrivePoint(X, 350, 90), ce.DrivePoint(X, 150, 40), ce.DrivePoint(TH, 600, 150),

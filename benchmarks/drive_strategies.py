@@ -31,6 +31,7 @@ import time
 
 import numpy as np
 
+from stickslip_mj.figures.errormap import plot_strategies, save_figure
 from stickslip_mj.maps.calibration import InverseMap
 from stickslip_mj.maps.errormap import (
     PLANES,
@@ -39,13 +40,12 @@ from stickslip_mj.maps.errormap import (
     measure_requests,
     plane_requests,
 )
+from stickslip_mj.maps.locomotion import DriveSetting
 from stickslip_mj.maps.measure import measure
-from stickslip_mj.maps.stickslip_laws import DriveSetting
 from stickslip_mj.maps.strategies import DRIVES, AmplitudeLaw, channel_peak, planner
 from stickslip_mj.physics.drive import AXIS_ORDER, Drive
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.params import override
-from stickslip_mj.viz.plots_errormap import plot_strategies, save_figure
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 LIFT = 3.0

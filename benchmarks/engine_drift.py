@@ -41,7 +41,7 @@ import warnings
 
 import numpy as np
 
-AXES_POINT = (400.0, 280.0, 150.0)  # tests/test_stickslip_laws.py: x Hz, y Hz, V
+AXES_POINT = (400.0, 280.0, 150.0)  # tests/maps/test_locomotion.py: x Hz, y Hz, V
 LEVER = np.array([1.0, 1.0, 0.01])  # theta as foot arc at the 10 mm leg radius
 
 
@@ -58,12 +58,12 @@ def measure_here(quick: bool, timestep: float | None = None) -> dict:
     over the convergence settings); the shipped inverse map is used as it is, so the same
     request gives the same waveforms at every timestep.
     """
-    from stickslip_mj import engine
-    from stickslip_mj.errors import EngineMismatchWarning
+    from stickslip_mj.core import engine
+    from stickslip_mj.core.errors import EngineMismatchWarning
     from stickslip_mj.maps.calibration import InverseMap
     from stickslip_mj.maps.errormap import measure_errormap
+    from stickslip_mj.maps.locomotion import DriveSetting, amplitude_sweep
     from stickslip_mj.maps.measure import Timing, measure
-    from stickslip_mj.maps.stickslip_laws import DriveSetting, amplitude_sweep
     from stickslip_mj.physics.drive import Axis, AxisCommand
     from stickslip_mj.physics.model import build_model
     from stickslip_mj.physics.params import get_preset
@@ -88,7 +88,7 @@ def measure_here(quick: bool, timestep: float | None = None) -> dict:
     rows["step x 350 Hz 90 V, um"] = s[0] * 1e6
     rows["step theta 600 Hz 150 V, mrad"] = s[1] * 1e3
     fs = (50.0, 100.0, 200.0)
-    # The reference test's timing (tests/test_reference.py::MUJOCO_TIMING).
+    # The reference test's timing (tests/validation/test_reference.py::MUJOCO_TIMING).
     got = measure(nominal, [DriveSetting.single(Axis.X, f, 150.0) for f in fs],
                   timing=Timing(soft_start=0.03, settle=0.03, window=0.03), nthread=2)
     for f, step in zip(fs, got.step_per_cycle, strict=True):

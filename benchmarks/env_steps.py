@@ -33,10 +33,10 @@ import time
 
 import gymnasium
 
+from stickslip_mj.apps.env import ENV_ID, ControllerPolicy
 from stickslip_mj.closed_loop.episodes import make_controllers, physics_parts
 from stickslip_mj.closed_loop.loop import run_closed_loop
 from stickslip_mj.closed_loop.scenario import load_scenario
-from stickslip_mj.env import ENV_ID, ControllerPolicy
 
 
 def interleaved(sc, parts, env, policy) -> tuple[float, float, int]:
@@ -122,7 +122,7 @@ def tiers_side_by_side(sc, t_end: float, burst: int) -> dict:
 
 def vector_throughput(sc_name: str, model: str, kind: str, steps: int, t_end: float) -> float:
     """Env steps per second of a 2-copy vector env (random actions, autoreset)."""
-    fn = functools.partial(gymnasium.make, f"stickslip_mj.env:{ENV_ID}", scenario=sc_name,
+    fn = functools.partial(gymnasium.make, f"stickslip_mj.apps.env:{ENV_ID}", scenario=sc_name,
                            model=model, t_end=t_end)
     venv = (gymnasium.vector.SyncVectorEnv([fn, fn]) if kind == "sync" else
             gymnasium.vector.AsyncVectorEnv([fn, fn], context="spawn"))

@@ -13,8 +13,8 @@ import pathlib
 
 from matplotlib.figure import Figure
 
+from stickslip_mj.figures.errormap import plot_axis_errors, plot_error_contours, save_figure
 from stickslip_mj.maps.errormap import ErrorMapResult
-from stickslip_mj.viz.plots_errormap import plot_axis_errors, plot_error_contours, save_figure
 
 DATA = pathlib.Path(__file__).resolve().parent.parent / "stickslip_mj" / "data"
 

@@ -21,13 +21,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from stickslip_mj.figures.plots import save_figure  # noqa: E402
+from stickslip_mj.maps.locomotion import DriveSetting  # noqa: E402
 from stickslip_mj.maps.measure import measure  # noqa: E402
-from stickslip_mj.maps.stickslip_laws import DriveSetting  # noqa: E402
 from stickslip_mj.physics.drive import Axis, AxisCommand  # noqa: E402
 from stickslip_mj.physics.model import build_model  # noqa: E402
 from stickslip_mj.physics.params import get_preset  # noqa: E402
 from stickslip_mj.physics.sim import run_open_loop  # noqa: E402
-from stickslip_mj.viz.plots import save_figure  # noqa: E402
 
 F = 600.0
 STEPS = (200.0, 400.0, 600.0, 800.0, 1000.0, 1200.0)

@@ -12,7 +12,7 @@ Model 0.2.0 damped the friction rows as the normal row (b = c_n w / d) at imprat
    several timesteps and impratios, with the tip mass raised 10x, and for this model's (the
    friction rows' own deadbeat damping, g = 1, model.friction_solref).
 2. The creep with g = 1: a foot holding F creeps at F R_f dt A_t / (A_t + R_f). Tubes ramped to a
-   hold that loads each foot to 0.78 mu N (tests/test_contact.py), measured against that
+   hold that loads each foot to 0.78 mu N (tests/physics/test_contact.py), measured against that
    prediction for impratio 1e5 to 1e8.
 
     python benchmarks/friction_rows.py

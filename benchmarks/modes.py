@@ -20,6 +20,8 @@ import time
 
 import numpy as np
 
+from stickslip_mj.figures.modes import ring_down_figure
+from stickslip_mj.figures.plots import save_figure
 from stickslip_mj.physics.model import build_model, tangential_inverse_inertia
 from stickslip_mj.physics.params import get_preset
 from stickslip_mj.validation.modes import (
@@ -30,8 +32,6 @@ from stickslip_mj.validation.modes import (
     linearised_modes,
 )
 from stickslip_mj.validation.ringdown import ring_downs
-from stickslip_mj.viz.plots import save_figure
-from stickslip_mj.viz.plots_modes import ring_down_figure
 
 FINEST = 0.5e-6  # benchmarks/convergence.py's finest timestep
 PERIODS = 50  # ring-down length: the fit resolves 1 / T_record = 2% of f

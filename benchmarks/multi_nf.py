@@ -9,7 +9,7 @@ johnyf/nfsim's decentralised makrnf (per robot, every non-empty set of the other
 each relation verification multiplying the other relations of its level).
 
 Table 2 (``--swap``): three 12 mm robots exchange places through the middle of a 60 mm disc
-(the exactly mirror-symmetric layout of tests/test_multi.py), kinematic, 60 s, under the
+(the exactly mirror-symmetric layout of tests/controllers/test_multi.py), kinematic, 60 s, under the
 favoured law (hysteresis 1 and 1.5) and the whole-space baseline, descending phi or
 -log(1 - phi), without error and with the Section IV error (floor 0.01, five seeds).
 Prints tables; asserts nothing.

@@ -27,7 +27,7 @@ from controllers import CONTROLLERS, ScenarioError, simulate  # noqa: E402
 from controllers.random_scenarios import ONE_ROBOT, random_scenario  # noqa: E402
 from stickslip_mj.closed_loop.episodes import run_physics  # noqa: E402
 from stickslip_mj.closed_loop.scenario import scenario_from_dict  # noqa: E402
-from stickslip_mj.errors import UserError  # noqa: E402
+from stickslip_mj.core.errors import UserError  # noqa: E402
 
 REACH = 1e-4
 """m, arrival: the true distance under 100 um (the kinematic benchmark's criterion)."""

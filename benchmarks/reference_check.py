@@ -7,7 +7,8 @@
    the reference's exact one (feet held for good,
    stickslip_mj.validation.reference.zero_step_amplitude)
    and the quasi-static closed form mu M g / (6 k g_v) (== laws.flyback_threshold);
-4. the MuJoCo step's timestep convergence at the three drives of tests/test_reference.py (the
+4. the MuJoCo step's timestep convergence at the three drives of tests/validation/test_reference.py
+(the
    margin of that test's tolerance): the same drives at half the timestep.
 
 Prints tables and writes a figure of both step-against-frequency curves (``--out``).
@@ -25,23 +26,24 @@ import time
 import numpy as np
 from matplotlib.figure import Figure
 
-from stickslip_mj.errors import SimulationError, UserError
+from stickslip_mj.core.errors import SimulationError, UserError
+from stickslip_mj.figures.plots import save_figure
+from stickslip_mj.maps.locomotion import DriveSetting, back_slip, flyback_threshold
 from stickslip_mj.maps.measure import Timing, steady_motion
-from stickslip_mj.maps.stickslip_laws import DriveSetting, back_slip, flyback_threshold
 from stickslip_mj.physics.drive import Axis, axis_weights, validate_stepping
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.params import Preset, get_preset
 from stickslip_mj.physics.sim import run_open_loop
 from stickslip_mj.validation import reference
-from stickslip_mj.viz.plots import save_figure
 
 FREQUENCIES = (50, 100, 200, 350, 600, 1000, 1400, 2000)
 QUICK_FREQUENCIES = (100, 600, 1000, 2000)
 AMPLITUDES = (2, 4, 6, 8, 10, 15, 20, 30, 50, 75, 100, 150)
 QUICK_AMPLITUDES = (4, 8, 15, 50, 150)
-TEST_DRIVES = ((100.0, 150.0), (600.0, 150.0), (1000.0, 150.0))  # tests/test_reference.py
+# tests/validation/test_reference.py
+TEST_DRIVES = ((100.0, 150.0), (600.0, 150.0), (1000.0, 150.0))
 FULL = 150.0
-# The timing tests/test_reference.py's MuJoCo tolerances were measured with (30 ms each).
+# The timing tests/validation/test_reference.py's MuJoCo tolerances were measured with (30 ms each).
 TIMING = Timing(soft_start=0.03, settle=0.03, window=0.03)
 
 

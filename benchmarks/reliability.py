@@ -262,7 +262,7 @@ def cases(work: Path) -> list[Case]:
                                     .replace("k = 3.0", "k = 1e300"))),
         "--out", str(d / "o")], needle="k"))
 
-    env = ("import numpy as np\nfrom stickslip_mj.errors import UserError\n"
+    env = ("import numpy as np\nfrom stickslip_mj.core.errors import UserError\n"
            "from stickslip_mj import env as E\n"
            "try:\n    e = E.NavigateEnv(scenario='physics_short', t_end=0.03{kw})\n"
            "    e.reset(seed=0)\n{then}\n    print('ok')\n"
@@ -282,8 +282,8 @@ def cases(work: Path) -> list[Case]:
                         valid=name == "action 1e-308"))
 
     maps = ("import numpy as np, shutil, zipfile, warnings\n"
-            "from stickslip_mj.errors import UserError\n"
-            "from stickslip_mj.files import shipped\n"
+            "from stickslip_mj.core.errors import UserError\n"
+            "from stickslip_mj.core.files import shipped\n"
             "from stickslip_mj.physics.model import build_model\n"
             "from stickslip_mj.maps.calibration import InverseMap\n"
             "from stickslip_mj.maps.whole_space import WholeSpaceData, favoured_set\n"

@@ -195,7 +195,7 @@ def cases(work: Path) -> list[Case]:
              setup=lambda d: ["--scenario", str(d)], needle="is a folder"))
 
     # 7. the Gymnasium environment's keywords and actions (the library: UserError).
-    env = ("import numpy as np\nfrom stickslip_mj.errors import UserError\n"
+    env = ("import numpy as np\nfrom stickslip_mj.core.errors import UserError\n"
            "from stickslip_mj import env as E\n"
            "try:\n    e = E.NavigateEnv({args})\n    e.reset(seed=0)\n{then}\n    print('ok')\n"
            "except UserError as x:\n    print('userror:', str(x))\n"

@@ -23,14 +23,14 @@ import time
 
 import numpy as np
 
-from stickslip_mj.maps.measure import Timing, measure
-from stickslip_mj.maps.stickslip_laws import (
+from stickslip_mj.maps.locomotion import (
     DriveSetting,
     amplitude_sweep,
     back_slip,
     frequency_sweep,
     superposition_error,
 )
+from stickslip_mj.maps.measure import Timing, measure
 from stickslip_mj.physics.drive import Axis, AxisCommand
 from stickslip_mj.physics.model import FOOT_PAIRS, build_model
 from stickslip_mj.physics.params import get_preset

@@ -35,8 +35,8 @@ import numpy as np
 
 from controllers import REACH_DISTANCE
 from controllers.se2 import se2_step_one
+from stickslip_mj.apps.env import ENV_ID, ControllerPolicy
 from stickslip_mj.closed_loop.scenario import load_scenario
-from stickslip_mj.env import ENV_ID, ControllerPolicy
 
 A_FACTORS = (0.125, 0.25, 0.5, 1.0, 2.0)
 HYSTERESES = (1.0, 1.5, 3.0)

@@ -24,11 +24,11 @@ import time
 
 import numpy as np
 
+from stickslip_mj.core.sweep import DaskSweeper, ThreadSweeper
 from stickslip_mj.maps.calibration import InverseMap
 from stickslip_mj.maps.errormap import measure_errormap
 from stickslip_mj.maps.tasks import RUNS_PER_TASK, swept_measure
 from stickslip_mj.physics.model import build_model
-from stickslip_mj.sweep import DaskSweeper, ThreadSweeper
 
 
 def noop(spec: int, *, nthread: int, progress) -> int:

@@ -24,7 +24,7 @@ normalised coordinates ``p~ = (p - c_0) / rho`` (free disc of radius 1, obstacle
    heading, ``phi = 1 - (1 - a)(1 - lam sin^2(dtheta / 2))``, ``lam = 4 K h^2 / (1 + 4 K h^2)``
    in (0, 1), ``K = prod |g - z_i|^(-2 w_i)``, ``h = L_theta / rho``.
 
-What holds by construction (tests/test_transformation.py checks each):
+What holds by construction (tests/controllers/test_transformation.py checks each):
 
 * ``grad psi = 0`` is ``1/(z - g) - sum w_i / (z - z_i) = 0`` (complex form), a polynomial of
   degree m with leading coefficient ``1 - sum w_i > 0``: exactly m critical points (with

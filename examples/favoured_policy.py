@@ -2,7 +2,7 @@
 
 import gymnasium
 
-from stickslip_mj.env import ControllerPolicy
+from stickslip_mj.apps.env import ControllerPolicy
 
 env = gymnasium.make("StickSlip/Navigate-v0", scenario="paper_sim", t_end=1.0)
 policy = ControllerPolicy(env, "favoured")

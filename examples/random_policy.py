@@ -2,7 +2,7 @@
 
 import gymnasium
 
-import stickslip_mj.env  # noqa: F401  (registers StickSlip/Navigate-v0)
+import stickslip_mj.apps.env  # noqa: F401  (registers StickSlip/Navigate-v0)
 
 env = gymnasium.make("StickSlip/Navigate-v0", scenario="paper_sim", t_end=0.5)
 obs, info = env.reset(seed=0)

@@ -2,7 +2,8 @@
 
 The package is grouped by stage: :mod:`stickslip_mj.physics` (parameters, MJCF through MjSpec,
 sawtooth waveforms, C-speed rollouts), :mod:`stickslip_mj.maps` (steady-motion measurements,
-inverse maps, error maps), :mod:`stickslip_mj.viz` (rendering and figures) and
+inverse maps, error maps), :mod:`stickslip_mj.render` (EGL rendering), :mod:`stickslip_mj.figures`
+and
 :mod:`stickslip_mj.closed_loop` (camera, estimator, closed loop). The controllers are in the
 separate package ``controllers``, which imports no MuJoCo.
 
@@ -25,8 +26,8 @@ _EXPORTS = {
     "run_closed_loop": "stickslip_mj.closed_loop.loop",
     "PhysicsScenario": "stickslip_mj.closed_loop.scenario",
     "load_scenario": "stickslip_mj.closed_loop.scenario",
-    "SimulationError": "stickslip_mj.errors",
-    "UserError": "stickslip_mj.errors",
+    "SimulationError": "stickslip_mj.core.errors",
+    "UserError": "stickslip_mj.core.errors",
     "InverseMap": "stickslip_mj.maps.calibration",
     "ErrorMapResult": "stickslip_mj.maps.errormap",
     "Measured": "stickslip_mj.maps.measure",
@@ -54,7 +55,7 @@ if TYPE_CHECKING:
         run_closed_loop,
     )
     from stickslip_mj.closed_loop.scenario import PhysicsScenario, load_scenario
-    from stickslip_mj.errors import SimulationError, UserError
+    from stickslip_mj.core.errors import SimulationError, UserError
     from stickslip_mj.maps.calibration import InverseMap
     from stickslip_mj.maps.errormap import ErrorMapResult
     from stickslip_mj.maps.measure import Measured, Timing, measure

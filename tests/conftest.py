@@ -21,7 +21,7 @@ def as_built():
 @pytest.fixture(scope="session")
 def egl():
     """Skip the rendering tests where EGL cannot create an OpenGL context."""
-    from stickslip_mj.viz import render
+    from stickslip_mj.render import renderer as render
 
     try:
         ctx = render._egl_context(8, 8)
@@ -36,7 +36,7 @@ def cli(capsys):
 
     The same code as the console script (an argparse refusal exits through SystemExit there),
     without the interpreter's start-up of a subprocess (about 3 s here); the tests that a real
-    process prints no traceback keep a subprocess (e.g. tests/test_cli_drive.py).
+    process prints no traceback keep a subprocess (e.g. tests/cli/test_cli_drive.py).
     """
     from stickslip_mj.cli import main
 

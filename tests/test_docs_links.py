@@ -131,10 +131,11 @@ def _layer_map() -> dict[str, set[str]]:
     return folders
 
 
-@pytest.mark.parametrize("folder", ["stickslip_mj", "stickslip_mj/physics", "stickslip_mj/maps",
-                                    "stickslip_mj/validation", "stickslip_mj/viz",
-                                    "stickslip_mj/closed_loop", "stickslip_mj/commands",
-                                    "controllers"])
+FOLDERS = sorted({str(p.parent.relative_to(ROOT)) for p in ROOT.glob("stickslip_mj/**/*.py")}
+                 | {"controllers"})
+
+
+@pytest.mark.parametrize("folder", FOLDERS)
 def test_the_layer_map_names_every_module(folder):
     named = _layer_map().get(f"{folder}/")
     assert named is not None, f"README's layer map has no line for {folder}/"

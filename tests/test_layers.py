@@ -20,15 +20,13 @@ PACKAGE = ROOT / "stickslip_mj"
 
 # Layer of each top-level module or sub-package of stickslip_mj, lowest first.
 LAYERS = {
-    "errors": 0, "engine": 0, "resources": 0, "files": 0, "fields": 0, "header_fields": 0,
-    "outputs": 0,
-    "progress": 0, "sweep": 0,
+    "core": 0,
     "physics": 1,
     "maps": 2, "validation": 2,
-    "viz": 3,
+    "render": 3, "figures": 3,
     "closed_loop": 4,
-    "study": 5, "env": 5, "env_surrogate": 5,
-    "commands": 6, "cli": 6, "__init__": 6,
+    "apps": 5,
+    "cli": 6, "__init__": 6,
 }
 
 

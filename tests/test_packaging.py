@@ -21,9 +21,9 @@ from pathlib import Path
 
 import pytest
 
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
+from stickslip_mj.core.resources import MODEL_DIR, SCENARIO_DIR, SCENARIO_NAMES, scenario_path
 from stickslip_mj.physics.model import files_hash
-from stickslip_mj.resources import MODEL_DIR, SCENARIO_DIR, SCENARIO_NAMES, scenario_path
 
 ROOT = Path(__file__).resolve().parents[1]
 # What the build reads: the top-level files (pyproject.toml, README.md, ...) and these folders.
@@ -35,7 +35,7 @@ SETUPTOOLS_MIN = 77  # pyproject's build-system requires; the SPDX `license` str
 # model files it finds there (InverseMap.load raises UserError on a model-hash mismatch).
 PROBE = """
 import json, stickslip_mj
-from stickslip_mj import resources
+from stickslip_mj.core import resources
 from stickslip_mj.maps.calibration import InverseMap
 from stickslip_mj.physics.model import build_model, files_hash
 built = build_model("nominal")

@@ -24,7 +24,7 @@ from stickslip_mj.closed_loop.scenario import (
     PhysicsScenario,
     PhysicsSettings,
 )
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
 from stickslip_mj.maps.calibration import InverseMap
 from stickslip_mj.maps.drive_map import DriveMap
 from stickslip_mj.maps.errormap import Constraint, shipped_constraint
@@ -265,7 +265,7 @@ def run_physics(scenario: PhysicsScenario, kinds: Sequence[str] = CONTROLLERS, *
                 ) -> list[LoopResult]:
     """Run the scenario on the physics model, one robot per controller kind, in one batch.
 
-    A :class:`Preset` of a build with no shipped maps (stickslip_mj.study) comes with its own
+    A :class:`Preset` of a build with no shipped maps (stickslip_mj.apps.study) comes with its own
     ``inverse`` map and ``constraint``; by default both are the shipped ones of the preset.
     """
     for k in kinds:

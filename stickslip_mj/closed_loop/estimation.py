@@ -8,7 +8,7 @@ from typing import Protocol
 import numpy as np
 
 from controllers import se2_step, wrap_angle
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
 
 
 class FilterSettings(Protocol):

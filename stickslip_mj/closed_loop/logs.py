@@ -4,7 +4,7 @@
 the loop at its control instants: the true pose, the pose the controller was given, the camera's
 measurement, the request and the direction chosen, the distance to the goal and the clearance;
 a team's log holds every robot's, with the gaps between each pair. Both go through
-:class:`stickslip_mj.fields.Schema` when written (a value it would refuse is never written) and
+:class:`stickslip_mj.core.schema.Schema` when written (a value it would refuse is never written) and
 when read (:func:`read_control_log`, :func:`read_team_log`); the run's summary is the header's
 ``summary`` object. Version 2: version 1 kept the summary as a text array.
 
@@ -22,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from stickslip_mj.fields import SPEED_MAX, SPIN_MAX, TIME_MAX, Array, Schema, Section
-from stickslip_mj.files import NpzData
+from stickslip_mj.core.files import NpzData
+from stickslip_mj.core.schema import SPEED_MAX, SPIN_MAX, TIME_MAX, Array, Schema, Section
 from stickslip_mj.physics.trajectory import HEADING_MAX, POSITION_MAX
 
 CONTROL_LOG = "stickslip_mj.control_log"

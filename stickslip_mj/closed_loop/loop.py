@@ -12,7 +12,7 @@ simulation, simulation by simulation.
 
 One period is stepped in one place, :class:`ClosedLoop` (sense, decide, advance);
 :func:`run_closed_loop` drives it with controllers, the Gymnasium environment
-(stickslip_mj.env) with a policy.
+(stickslip_mj.apps.env) with a policy.
 
 Collisions are read from MuJoCo's contacts: the platform's bumper disc carries a contact sensor
 that fires when it touches an obstacle body or the boundary wall (stickslip_mj.physics.world_scene).
@@ -310,7 +310,7 @@ class ClosedLoop:
     commands themselves) and :meth:`advance` holds them for one control period: the inverse map
     (for u), the waveforms, the estimator's prediction and the physics in C, then the sensing
     of the next instant. :func:`run_closed_loop` drives it with controllers; the Gymnasium
-    environment (stickslip_mj.env) with a policy.
+    environment (stickslip_mj.apps.env) with a policy.
 
     A robot that is not :attr:`ControlInstant.ready` (stopped by the stop rule, or waiting for
     its first camera frame) is held: its request is replaced by u = 0 and direction -2.

@@ -21,7 +21,7 @@ from controllers import scenario_from_dict as controllers_scenario
 from controllers.toml_tables import read_toml, settings, table
 from stickslip_mj.maps.strategies import DRIVES
 from stickslip_mj.physics.params import PRESET_NAMES, get_preset
-from stickslip_mj.viz.render import MAX_SIZE
+from stickslip_mj.render.renderer import MAX_SIZE
 
 
 @dataclass(frozen=True)
@@ -325,7 +325,7 @@ def load_scenario(path_or_name: str | Path) -> PhysicsScenario:
 
 def scenario_file(path_or_name: str | Path) -> Path:
     """The file a path names, or the shipped scenario a bare name (``paper_sim``) names."""
-    from stickslip_mj import resources
+    from stickslip_mj.core import resources
 
     path = Path(path_or_name)
     if not path.exists() and path.parent == Path("."):  # a bare name: a shipped scenario

@@ -48,7 +48,8 @@ from stickslip_mj.closed_loop.loop import (
     run_to_end,
 )
 from stickslip_mj.closed_loop.scenario import PhysicsMultiScenario
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
+from stickslip_mj.core.progress import stages
 from stickslip_mj.maps.calibration import DEFAULT_GRID, InverseMap, calibrate
 from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS, measure_constraint
 from stickslip_mj.maps.measure import Timing
@@ -56,7 +57,6 @@ from stickslip_mj.physics.model import BuiltModel, build_model
 from stickslip_mj.physics.params import Preset, get_preset, robot_preset
 from stickslip_mj.physics.trajectory import Trajectory
 from stickslip_mj.physics.world_scene import build_team_model
-from stickslip_mj.progress import stages
 
 
 @dataclass(frozen=True)

@@ -39,8 +39,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from stickslip_mj.errors import UserError
-from stickslip_mj.fields import (
+from stickslip_mj.core.errors import UserError
+from stickslip_mj.core.files import remake, shipped, write_npz
+from stickslip_mj.core.schema import (
     FREQUENCY_MAX,
     ISO_DATE,
     SPEED_MAX,
@@ -53,7 +54,6 @@ from stickslip_mj.fields import (
     Section,
     Text,
 )
-from stickslip_mj.files import remake, shipped, write_npz
 from stickslip_mj.maps.measure import Measured, Timing, measure
 from stickslip_mj.maps.provenance import check_provenance, made_on
 from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, validate_stepping
@@ -266,7 +266,7 @@ class InverseMap:
     def saturate(self, u: np.ndarray) -> np.ndarray:
         """The request with each component clipped to ``u_limits`` (as ``commands`` saturates).
 
-        The environment's surrogate tier (stickslip_mj.env_surrogate) moves by the saturated u
+        The environment's surrogate tier (stickslip_mj.apps.env_surrogate) moves by the saturated u
         as the physics is driven with it.
         """
         return np.clip(u, -self._u_limits, self._u_limits)
@@ -457,8 +457,8 @@ def schema(built: BuiltModel) -> Schema:
 def regenerate(presets: Sequence[str] = ("nominal", "as-built"), *, grid: int = DEFAULT_GRID,
                nthread: int = 0) -> list[pathlib.Path]:
     """Recalibrate and rewrite the shipped maps (after a model change)."""
+    from stickslip_mj.core.progress import Progress
     from stickslip_mj.physics.model import build_model
-    from stickslip_mj.progress import Progress
 
     out = []
     for name in presets:

@@ -31,8 +31,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stickslip_mj.errors import UserError
-from stickslip_mj.fields import (
+from stickslip_mj.core.errors import UserError
+from stickslip_mj.core.files import remake, shipped
+from stickslip_mj.core.schema import (
     ENGINE,
     ISO_DATE,
     SPEED_MAX,
@@ -45,7 +46,6 @@ from stickslip_mj.fields import (
     Section,
     Text,
 )
-from stickslip_mj.files import remake, shipped
 from stickslip_mj.maps.calibration import NUMERICS, TIMING, InverseMap
 from stickslip_mj.maps.measure import Measured, Timing, measure
 from stickslip_mj.maps.provenance import check_provenance, made_on

@@ -21,13 +21,13 @@ from typing import Any
 
 import numpy as np
 
-from stickslip_mj.errors import UserError
-from stickslip_mj.fields import SPEED_MAX, SPIN_MAX, Array
+from stickslip_mj.core.errors import UserError
+from stickslip_mj.core.schema import SPEED_MAX, SPIN_MAX, Array
+from stickslip_mj.core.sweep import Stored
 from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, Mode
 from stickslip_mj.physics.model import BuiltModel
 from stickslip_mj.physics.sim import MAX_LIFT, run_open_loop
 from stickslip_mj.physics.trajectory import Trajectory
-from stickslip_mj.sweep import Stored
 
 # Runs per batched call: bounds the memory of the recorded states (~15 MB per 110 ms run at the
 # default timing). Every run is independent, so the batch size does not change any result.
@@ -216,7 +216,7 @@ def measure(models: BuiltModel | Sequence[BuiltModel],
     Args:
         models: one model for all drives, or one per drive.
         commands: axis commands per drive, (n,) (a dict per drive, or any mapping such as
-            :class:`stickslip_mj.maps.stickslip_laws.DriveSetting`).
+            :class:`stickslip_mj.maps.locomotion.DriveSetting`).
         timing: soft start, settling and window.
         nthread: worker threads (0: all cores).
         progress: called with the share done.

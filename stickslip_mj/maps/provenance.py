@@ -12,8 +12,8 @@ import os
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
-from stickslip_mj import engine
-from stickslip_mj.errors import UserError
+from stickslip_mj.core import engine
+from stickslip_mj.core.errors import UserError
 from stickslip_mj.physics.params import NUMERICS_BEFORE_RECORDED
 
 if TYPE_CHECKING:
@@ -25,7 +25,7 @@ def made_on(built: BuiltModel) -> dict[str, Any]:
 
     Returns:
         ``preset``, ``seed``, ``model_hash``, ``numerics`` (the preset's numerical settings) and
-        ``engine`` (:func:`stickslip_mj.engine.versions`), JSON-serialisable.
+        ``engine`` (:func:`stickslip_mj.core.engine.versions`), JSON-serialisable.
     """
     p = built.preset
     return dict(preset=p.name, seed=p.seed, model_hash=built.model_hash,
@@ -39,7 +39,8 @@ def check_provenance(provenance: Mapping[str, Any], built: BuiltModel, *, what: 
     The numerical settings are compared where the file records them (error maps written before
     they did carry none; they were measured on their preset's defaults). A map made on another
     MuJoCo version (or recording none) is accepted with one
-    :class:`~stickslip_mj.errors.EngineMismatchWarning` naming ``fix``: the step differs by 1-2%
+    :class:`~stickslip_mj.core.errors.EngineMismatchWarning` naming ``fix``: the step differs by
+    1-2%
     between releases, inside what the loop corrects, but its numbers are not this engine's.
 
     Args:

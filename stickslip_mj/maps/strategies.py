@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
 from stickslip_mj.maps.calibration import HalfMap, InverseMap
 from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, Mode, axis_weights
 from stickslip_mj.physics.params import Robot

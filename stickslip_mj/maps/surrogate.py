@@ -34,7 +34,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
 from stickslip_mj.maps.errormap import ErrorMapResult, shipped_errormaps
 from stickslip_mj.physics.drive import AXIS_ORDER
 from stickslip_mj.physics.model import BuiltModel

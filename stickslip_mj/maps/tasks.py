@@ -6,8 +6,9 @@ and the measurement timing; it never holds an MjModel. Wherever it runs (a local
 worker), :func:`run_measure_task` builds the model once per process (:func:`cached_model`) and
 measures the drives with :func:`stickslip_mj.maps.measure.measure`. :func:`swept_measure` gives a
 drop-in for ``measure`` that splits the drives into tasks of :data:`RUNS_PER_TASK` and runs them
-through a :class:`stickslip_mj.sweep.Sweeper`: every run is independent, so the result is the same
-bits as one ``measure`` call (tests/test_sweep.py checks it).
+through a :class:`stickslip_mj.core.sweep.Sweeper`: every run is independent, so the result is the
+same
+bits as one ``measure`` call (tests/core/test_sweep.py checks it).
 """
 
 from __future__ import annotations
@@ -21,14 +22,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
 from stickslip_mj.maps.measure import Measured, Timing, measure
 from stickslip_mj.physics.drive import Axis, AxisCommand
 from stickslip_mj.physics.model import SCENE_XML, BuiltModel, build_model
 from stickslip_mj.physics.params import Preset
 
 if TYPE_CHECKING:
-    from stickslip_mj.sweep import Sweeper
+    from stickslip_mj.core.sweep import Sweeper
 
 RUNS_PER_TASK = 4
 """Drives per task: about 2.5 s of one core at the default timing, so the few milliseconds a
@@ -151,7 +152,8 @@ def swept_measure(sweeper: Sweeper, *, resume: str | os.PathLike | None = None,
 
     Args:
         sweeper: where the tasks run.
-        resume: a folder that keeps the finished tasks (see :class:`stickslip_mj.sweep.Sweeper`).
+        resume: a folder that keeps the finished tasks (see
+        :class:`stickslip_mj.core.sweep.Sweeper`).
         settings: the settings in words, recorded in ``resume``.
         runs_per_task: drives per task.
 

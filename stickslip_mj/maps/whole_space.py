@@ -42,8 +42,9 @@ from scipy.interpolate import RBFInterpolator
 from scipy.spatial import Delaunay
 
 from controllers import HalfDirections, cube_directions, spanning_constant
-from stickslip_mj.errors import UserError
-from stickslip_mj.fields import (
+from stickslip_mj.core.errors import UserError
+from stickslip_mj.core.files import remake, shipped
+from stickslip_mj.core.schema import (
     ENGINE,
     ISO_DATE,
     SPEED_MAX,
@@ -54,7 +55,6 @@ from stickslip_mj.fields import (
     Section,
     Text,
 )
-from stickslip_mj.files import remake, shipped
 from stickslip_mj.maps.calibration import NUMERICS, TIMING, InverseMap
 from stickslip_mj.maps.errormap import DEFAULT_MARGIN, scale_vector
 from stickslip_mj.maps.measure import Measured, Timing, measure

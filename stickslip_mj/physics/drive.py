@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
 from stickslip_mj.physics.params import Amplifier, Robot
 
 

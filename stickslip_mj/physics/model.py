@@ -12,9 +12,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
+from stickslip_mj.core.resources import MODEL_DIR
 from stickslip_mj.physics.params import Preset, get_preset, validate_preset
-from stickslip_mj.resources import MODEL_DIR
 
 SCENE_XML = MODEL_DIR / "scene.xml"
 ROBOT_XML = MODEL_DIR / "miniman3.xml"

@@ -2,7 +2,8 @@
 
 Every value here is SI (m, kg, s, N, V, rad). The derived quantities (tube stiffness, volts to
 deflection, modal tip mass, first resonance) follow from geometry and material by closed forms
-documented in ``models/miniman3/README.md``; ``tests/test_model.py`` checks that the numbers written
+documented in ``models/miniman3/README.md``; ``tests/physics/test_model.py`` checks that the
+numbers written
 in ``miniman3.xml`` are these.
 """
 
@@ -14,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
 
 # Effective (modal) mass of the first bending mode of a uniform cantilever, as a fraction of its
 # mass, referred to the tip: 33/140 ~ 0.2357 (Rayleigh) to 0.2427 (exact first mode); we use the

@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
 from stickslip_mj.physics.model import BUMPER_GROUP, CHANNELS, BuiltModel
 from stickslip_mj.physics.trajectory import quat_from_yaw
 

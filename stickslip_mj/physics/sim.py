@@ -9,7 +9,7 @@ chunk to the next: a chunked run is bit-identical to one long rollout.
 
 After each chunk the runner checks every simulation: MuJoCo stops a simulation whose warning
 counters rise, so a clock that did not advance, a non-finite state or a platform that left the
-plate are raised as :class:`~stickslip_mj.errors.SimulationError`, never returned as results.
+plate are raised as :class:`~stickslip_mj.core.errors.SimulationError`, never returned as results.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from stickslip_mj.errors import SimulationError, UserError
+from stickslip_mj.core.errors import SimulationError, UserError
 from stickslip_mj.physics.drive import Axis, AxisCommand, Drive
 from stickslip_mj.physics.model import CHANNELS, BuiltModel
 from stickslip_mj.physics.rest import place, settled_state

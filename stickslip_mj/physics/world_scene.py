@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from controllers import SphereWorld
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
 from stickslip_mj.physics.model import (
     BUMPER_GROUP,
     FOOT_GEOMS,

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
 
 try:
     from pydrake.geometry import AddContactMaterial, HalfSpace, ProximityProperties, Sphere

@@ -28,7 +28,7 @@ import mujoco
 import numpy as np
 import scipy.linalg
 
-from stickslip_mj.errors import SimulationError, UserError
+from stickslip_mj.core.errors import SimulationError, UserError
 from stickslip_mj.physics.model import CHANNELS, FOOT_PAIRS, BuiltModel, build_model
 from stickslip_mj.physics.params import Preset, get_preset
 from stickslip_mj.physics.sim import settled_state

@@ -66,7 +66,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 from scipy.optimize import brentq
 
-from stickslip_mj.errors import SimulationError, UserError
+from stickslip_mj.core.errors import SimulationError, UserError
 from stickslip_mj.physics.drive import Axis, validate_stepping
 from stickslip_mj.physics.params import Preset, get_preset
 from stickslip_mj.validation.reference_model import (

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from stickslip_mj.errors import SimulationError, UserError
+from stickslip_mj.core.errors import SimulationError, UserError
 from stickslip_mj.physics.drive import flyback_time
 from stickslip_mj.physics.params import GRAVITY, Amplifier, Imperfections, Preset
 

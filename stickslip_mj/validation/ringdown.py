@@ -24,7 +24,7 @@ import numpy as np
 import scipy.optimize
 from mujoco import rollout
 
-from stickslip_mj.errors import SimulationError, UserError
+from stickslip_mj.core.errors import SimulationError, UserError
 from stickslip_mj.physics.model import CHANNELS, FOOT_GEOMS, BuiltModel
 from stickslip_mj.validation.modes import STUCK_RATIO, LinearisedModes, Mode, foot_friction_ratio
 

@@ -1,1 +1,0 @@
-"""Subcommands of the ``stickslip`` CLI, one module each (see :mod:`stickslip_mj.cli`)."""

@@ -1,0 +1,1 @@
+"""matplotlib figures drawn from result objects (``ax=None``, they return their artists)."""

@@ -1,0 +1,1 @@
+"""EGL offscreen rendering of the physics: the renderer, snapshot sheets, video."""

@@ -1,4 +1,0 @@
-"""Pictures.
-
-Pictures: EGL offscreen rendering, video, and matplotlib figures from result objects.
-"""
