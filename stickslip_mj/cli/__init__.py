@@ -165,6 +165,3 @@ def _interrupted(prog: str, exc: KeyboardInterrupt) -> int:
     print(f"{prog}: interrupted", file=sys.stderr)
     return 130
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -470,13 +470,22 @@ ARRAY_EDGES = ["nan", "inf", "-1", "1e300", "float32", "int64", "bool", "text", 
                "short", "long", "2-d", "scalar", "empty"]
 
 
+def _quiet_cast(a, dtype):
+    """``a`` cast to ``dtype``; a NaN kept in a task row (a robot that never arrived) casts to
+    some integer with numpy's RuntimeWarning, which the suite's filterwarnings would raise."""
+    import numpy as np
+
+    with np.errstate(invalid="ignore"):
+        return a.astype(dtype)
+
+
 def _edge_array(a, kind: str):
     import numpy as np
 
     return {"nan": lambda: np.where(np.arange(a.size) == 0, np.nan, a.astype(float)),
             "inf": lambda: np.full(a.shape, np.inf), "-1": lambda: np.full(a.shape, -1.0),
             "1e300": lambda: np.full(a.shape, 1e300), "float32": lambda: a.astype(np.float32),
-            "int64": lambda: a.astype(np.int64), "bool": lambda: a.astype(bool),
+            "int64": lambda: _quiet_cast(a, np.int64), "bool": lambda: a.astype(bool),
             "text": lambda: a.astype(str), "complex": lambda: a.astype(complex),
             "short": lambda: a[:-1], "long": lambda: np.concatenate([a, a[:1]]),
             "2-d": lambda: a[None], "scalar": lambda: np.asarray(a.flat[0]),
