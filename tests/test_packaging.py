@@ -128,6 +128,9 @@ def test_installed_package_finds_its_files_and_the_same_model_hash(installed):
     assert got["hash"] == got["built_hash"] == files_hash()
 
 
+# make test-all: a fresh venv and the CLI in it, ~20 s; the wheel's contents and hash stay in make
+# test
+@pytest.mark.slow
 def test_installed_cli_runs_outside_the_checkout(installed):
     venv, _, work, env, _ = installed
     stickslip = venv / "bin" / "stickslip"

@@ -116,6 +116,8 @@ def test_section_v_filter_beats_the_camera_and_the_stop_rule_holds():
     assert fb["estimate_error_rms_at_frames_m"] < fb["measurement_error_rms_m"]
 
 
+# make test-all: a second Section V run, ~25 s; test_estimation.py keeps the filter in make test
+@pytest.mark.slow
 def test_filter_beats_the_camera_on_a_seed_and_start_it_was_not_tuned_on(as_built):
     """The filter's settings were chosen on the shipped start and camera seed 0
     (docs/experiment.md); here a 1 s closed loop from another start with camera seed 7."""

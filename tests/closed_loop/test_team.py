@@ -130,6 +130,8 @@ def test_bumpers_of_two_robots_touch():
     assert touched.all()
 
 
+# make test-all: a three-robot physics run, ~17 s; the other team tests stay in make test
+@pytest.mark.slow
 def test_swap3_on_the_physics_starts_apart_and_records_every_robot(tmp_path):
     """The first 0.3 s of swap3 on the physics: every robot heads for its goal, none touches.
 

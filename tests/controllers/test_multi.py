@@ -371,6 +371,8 @@ def time_bound(ctrl, tol):
     return total
 
 
+# make test-all: four random teams to arrival, ~14 s; benchmarks/random_worlds.py runs 50
+@pytest.mark.slow
 @settings(max_examples=4, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n=st.sampled_from([2, 3]))
 def test_random_worlds_all_robots_arrive_without_collision(seed, n):

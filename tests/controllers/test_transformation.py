@@ -67,6 +67,9 @@ def test_every_other_critical_point_is_a_saddle(seed):
         assert np.linalg.det((hess + hess.T) / 2) < 0  # indefinite: a saddle, not a minimum
 
 
+# make test-all: a 61 x 61 grid and descents, ~40 s of one core; test_descent_reaches_the_goal and
+# the saddle test keep the kind in make test
+@pytest.mark.slow
 @settings(max_examples=2, deadline=None, derandomize=True)
 @given(SEEDS)
 def test_no_local_minimum_but_the_goal_on_a_grid(seed):

@@ -114,6 +114,8 @@ def test_favoured_channels_stay_inside_the_fig4_bound(as_built):
     assert max(cross_x, cross_y) < 0.3
 
 
+# make test-all: a long zero-drive run, ~12 s; test_measure's standstill tests stay in make test
+@pytest.mark.slow
 def test_standstill_drift_is_below_one_percent_of_a_step(nominal):
     volts = np.array([100.0, -60.0, -40.0, 100.0, 80.0, 30.0])
     dr = standstill_drift(nominal, volts, duration=1.0)

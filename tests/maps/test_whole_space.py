@@ -75,6 +75,9 @@ def test_a_set_that_does_not_span_is_refused_in_one_line():
     assert "\n" not in str(err.value)
 
 
+# make test-all: a fit and its round trip on the physics, ~11 s; the learned map's refusals stay
+# in make test
+@pytest.mark.slow
 def test_learned_map_round_trips_where_it_was_not_fitted():
     """A smooth response (a gain error and a coupling, as the drive's): the map's request for a
     target held back from the fit performs that target within the map's own leave-one-out

@@ -148,6 +148,8 @@ def test_standard_point_is_sensible(standard):
     assert r.back_slip >= 0
 
 
+# make test-all: three 600 Hz reference runs, ~18 s; the other reference tests stay in make test
+@pytest.mark.slow
 def test_reverse_drive_mirrors_the_step():
     # The reduced equations are odd in (X, s, v): the -1 drive gives exactly the mirror motion.
     fwd = ref.simulate(NOMINAL, "x", 600.0, 150.0, settle_rtol=1e-3)
