@@ -37,11 +37,8 @@ demo: setup
 	@$(ENGINE)
 	MUJOCO_GL=egl $(BIN)/stickslip demo --out stickslip-out
 
-# The suite on every core; the ten tests marked slow (each about 20 s or more of one core:
-# Section V with its camera, 30 kinematic random starts, the errormap CLI end to end, a one-robot
-# study, the navigate and render fuzzers, two robots side by side, the rendered camera's
-# statistics, two strict xfails: a calibration round trip and (3)-(4) between the sweep's
-# points) run in `make test-all`.
+# The suite on every core; the 18 tests marked slow (each about 10 s or more of one core; each
+# names beside its mark the test that keeps its module in `make test`) run in `make test-all`.
 test: setup
 	@$(ENGINE)
 	MUJOCO_GL=egl $(BIN)/python -m pytest -q -n auto --dist worksteal -m "not slow"
