@@ -8,7 +8,7 @@ from collections.abc import Callable
 
 import pytest
 
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
 from stickslip_mj.physics.model import build_model
 
 
@@ -25,7 +25,7 @@ def as_built():
 @pytest.fixture(scope="session")
 def egl():
     """Skip the rendering tests where EGL cannot create an OpenGL context."""
-    from stickslip_mj.viz import render
+    from stickslip_mj.render import renderer as render
 
     try:
         ctx = render._egl_context(8, 8)
@@ -40,7 +40,7 @@ def cli(capsys):
 
     The same code as the console script (an argparse refusal exits through SystemExit there),
     without the interpreter's start-up of a subprocess (about 3 s here); the tests that a real
-    process prints no traceback keep a subprocess (e.g. tests/test_cli_drive.py).
+    process prints no traceback keep a subprocess (e.g. tests/cli/test_cli_drive.py).
     """
     from stickslip_mj.cli import main
 
@@ -60,7 +60,7 @@ def refuses_broken(tmp_path):
     """``check(load, path, keep)``: ``load`` refuses a broken copy of the data file ``path``.
 
     A missing file ("does not exist"), one that is not a zip archive, and ``path`` cut to its
-    first ``keep`` bytes ("corrupt"), each a :class:`~stickslip_mj.errors.UserError`.
+    first ``keep`` bytes ("corrupt"), each a :class:`~stickslip_mj.core.errors.UserError`.
     """
 
     def check(load: Callable[[pathlib.Path], object], path: pathlib.Path, keep: int) -> None:

@@ -19,7 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
 from stickslip_mj.maps.calibration import InverseMap
 from stickslip_mj.maps.constraint import DEFAULT_MARGIN, Constraint, sweep_constraint
 from stickslip_mj.maps.errormap_result import PLANES, ErrorMapResult

@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stickslip_mj.fields import (
+from stickslip_mj.core.files import remake, shipped
+from stickslip_mj.core.schema import (
     ISO_DATE,
     SPIN_MAX,
     VELOCITY_MAX,
@@ -28,7 +29,6 @@ from stickslip_mj.fields import (
     Text,
     velocities,
 )
-from stickslip_mj.files import remake, shipped
 from stickslip_mj.maps.calibration import TIMING
 from stickslip_mj.maps.constraint import Constraint, scale_vector
 from stickslip_mj.maps.provenance import check_provenance, made_on_section

@@ -13,9 +13,9 @@ import os
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
-from stickslip_mj import engine
-from stickslip_mj.errors import UserError
-from stickslip_mj.fields import ENGINE, TIMESTEP_MAX, Num, Section, Text, _Field
+from stickslip_mj.core import engine
+from stickslip_mj.core.errors import UserError
+from stickslip_mj.core.schema import ENGINE, TIMESTEP_MAX, Num, Section, Text, _Field
 from stickslip_mj.physics.params import INTEGRATORS, NUMERICS_BEFORE_RECORDED, SOLVERS
 
 if TYPE_CHECKING:
@@ -40,7 +40,7 @@ def made_on(built: BuiltModel) -> dict[str, Any]:
 
     Returns:
         ``preset``, ``seed``, ``model_hash``, ``numerics`` (the preset's numerical settings) and
-        ``engine`` (:func:`stickslip_mj.engine.versions`), JSON-serialisable.
+        ``engine`` (:func:`stickslip_mj.core.engine.versions`), JSON-serialisable.
     """
     p = built.preset
     return dict(preset=p.name, seed=p.seed, model_hash=built.model_hash,
@@ -58,7 +58,7 @@ def made_on_section(*fields: _Field) -> Section:
         fields: the map type's own provenance fields, checked after the seed.
 
     Returns:
-        The section, for the map type's :class:`~stickslip_mj.fields.Schema`.
+        The section, for the map type's :class:`~stickslip_mj.core.schema.Schema`.
     """
     return Section("provenance", (
         ENGINE,
@@ -77,7 +77,8 @@ def check_provenance(provenance: Mapping[str, Any], built: BuiltModel, *, what: 
     The numerical settings are compared where the file records them (error maps written before
     they did carry none; they were measured on their preset's defaults). A map made on another
     MuJoCo version (or recording none) is accepted with one
-    :class:`~stickslip_mj.errors.EngineMismatchWarning` naming ``fix``: the step differs by 1-2%
+    :class:`~stickslip_mj.core.errors.EngineMismatchWarning` naming ``fix``: the step differs by
+    1-2%
     between releases, inside what the loop corrects, but its numbers are not this engine's.
 
     Args:
