@@ -17,16 +17,18 @@ import numpy as np
 from controllers import CONTROLLERS, Controller, ScenarioError, SphereWorld, a_for_period
 from controllers.directions import PHYSICS
 from stickslip_mj.closed_loop.logs import CONTROL_LOG, write_control_log
-from stickslip_mj.closed_loop.loop import LoopResult, LoopSettings, Sensing, run_closed_loop
+from stickslip_mj.closed_loop.loop import LoopSettings, Sensing, run_closed_loop
+from stickslip_mj.closed_loop.loop_result import LoopResult
 from stickslip_mj.closed_loop.scenario import (
     LEARNED,
     PhysicsScenario,
     PhysicsSettings,
 )
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
 from stickslip_mj.maps.calibration import InverseMap
+from stickslip_mj.maps.constraint import Constraint
 from stickslip_mj.maps.drive_map import DriveMap
-from stickslip_mj.maps.errormap import Constraint, shipped_constraint
+from stickslip_mj.maps.errormap_result import shipped_constraint
 from stickslip_mj.maps.whole_space import shipped_favoured_set
 from stickslip_mj.physics.model import BuiltModel
 from stickslip_mj.physics.params import GRAVITY, Preset
@@ -265,13 +267,13 @@ def run_physics(scenario: PhysicsScenario, kinds: Sequence[str] = CONTROLLERS, *
     """Run the scenario on the physics, one result per controller kind: the one runner.
 
     One robot: its own model, one robot per kind, in one batch (a ``LoopResult`` each). A
-    :class:`Preset` of a build with no shipped maps (stickslip_mj.study) comes with its own
+    :class:`Preset` of a build with no shipped maps (stickslip_mj.apps.study) comes with its own
     ``inverse`` map and ``constraint``; by default both are the shipped ones of the preset. A
     team (``scenario.is_team``): every robot in one scene under one central law, one run per
     kind (stickslip_mj.closed_loop.team, a ``TeamResult`` each); its robots' presets, maps and
     obstacles are their own, so ``preset``, ``obstacle_kind``, ``inverse`` and ``constraint``
     are one robot's. (The scene of a team of one is the one robot's model, bit for bit:
-    tests/test_team.py.)
+    tests/closed_loop/test_team.py.)
 
     Raises:
         UserError: An unknown kind, or one robot's option with a team.
@@ -317,7 +319,7 @@ def _run_team(scenario: PhysicsScenario, kinds: Sequence[str], *, preset: Any,
               progress: Callable[[float], None] | None, own_maps: bool) -> list[Any]:
     """:func:`run_physics` for a team: stickslip_mj.closed_loop.team, one run per kind."""
     from stickslip_mj.closed_loop.team import run_team_physics
-    from stickslip_mj.progress import stages
+    from stickslip_mj.core.progress import stages
 
     if preset is not None or obstacle_kind != "disc" or own_maps:
         raise UserError("a preset, an obstacle kind or maps of their own are one robot's; a "

@@ -43,13 +43,14 @@ from stickslip_mj.closed_loop.logs import write_team_log
 from stickslip_mj.closed_loop.loop import (
     ClosedLoop,
     ControlInstant,
-    LoopResult,
     LoopSettings,
     Sensing,
     run_to_end,
 )
+from stickslip_mj.closed_loop.loop_result import LoopResult
 from stickslip_mj.closed_loop.scenario import PhysicsScenario
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
+from stickslip_mj.core.progress import stages
 from stickslip_mj.maps.calibration import DEFAULT_GRID, InverseMap, calibrate
 from stickslip_mj.maps.drive_map import DriveMap
 from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS, measure_constraint
@@ -58,7 +59,6 @@ from stickslip_mj.physics.model import BuiltModel, build_model
 from stickslip_mj.physics.params import Preset, get_preset, robot_preset
 from stickslip_mj.physics.trajectory import Trajectory
 from stickslip_mj.physics.world_scene import build_team_model
-from stickslip_mj.progress import stages
 
 
 @dataclass(frozen=True)
