@@ -2,7 +2,8 @@
 
 The package is grouped by stage: :mod:`stickslip_mj.physics` (parameters, MJCF through MjSpec,
 sawtooth waveforms, C-speed rollouts), :mod:`stickslip_mj.maps` (steady-motion measurements,
-inverse maps, error maps), :mod:`stickslip_mj.viz` (rendering and figures) and
+inverse maps, error maps), :mod:`stickslip_mj.render` (EGL rendering), :mod:`stickslip_mj.figures`
+and
 :mod:`stickslip_mj.closed_loop` (camera, estimator, closed loop). The controllers are in the
 separate package ``controllers``, which imports no MuJoCo.
 
@@ -20,15 +21,15 @@ from typing import TYPE_CHECKING, Any
 _EXPORTS = {
     "run_physics": "stickslip_mj.closed_loop.episodes",
     "ClosedLoop": "stickslip_mj.closed_loop.loop",
-    "LoopResult": "stickslip_mj.closed_loop.loop",
+    "LoopResult": "stickslip_mj.closed_loop.loop_result",
     "LoopSettings": "stickslip_mj.closed_loop.loop",
     "run_closed_loop": "stickslip_mj.closed_loop.loop",
     "PhysicsScenario": "stickslip_mj.closed_loop.scenario",
     "load_scenario": "stickslip_mj.closed_loop.scenario",
-    "SimulationError": "stickslip_mj.errors",
-    "UserError": "stickslip_mj.errors",
+    "SimulationError": "stickslip_mj.core.errors",
+    "UserError": "stickslip_mj.core.errors",
     "InverseMap": "stickslip_mj.maps.calibration",
-    "ErrorMapResult": "stickslip_mj.maps.errormap",
+    "ErrorMapResult": "stickslip_mj.maps.errormap_result",
     "Measured": "stickslip_mj.maps.measure",
     "Timing": "stickslip_mj.maps.measure",
     "measure": "stickslip_mj.maps.measure",
@@ -47,16 +48,12 @@ _EXPORTS = {
 
 if TYPE_CHECKING:
     from stickslip_mj.closed_loop.episodes import run_physics
-    from stickslip_mj.closed_loop.loop import (
-        ClosedLoop,
-        LoopResult,
-        LoopSettings,
-        run_closed_loop,
-    )
+    from stickslip_mj.closed_loop.loop import ClosedLoop, LoopSettings, run_closed_loop
+    from stickslip_mj.closed_loop.loop_result import LoopResult
     from stickslip_mj.closed_loop.scenario import PhysicsScenario, load_scenario
-    from stickslip_mj.errors import SimulationError, UserError
+    from stickslip_mj.core.errors import SimulationError, UserError
     from stickslip_mj.maps.calibration import InverseMap
-    from stickslip_mj.maps.errormap import ErrorMapResult
+    from stickslip_mj.maps.errormap_result import ErrorMapResult
     from stickslip_mj.maps.measure import Measured, Timing, measure
     from stickslip_mj.physics.drive import Axis, AxisCommand, Drive, Mode
     from stickslip_mj.physics.model import BuiltModel, build_model

@@ -2,7 +2,7 @@
 
 The robots stand on the one plate of one scene (physics.world_scene.build_team_model), each with
 its own preset, its own inverse drive map and its own six channels. Every control period the
-central controller (controllers.MultiController, as MiCRoN's one central computer) is given
+central controller (controllers.Controller, as MiCRoN's one central computer) is given
 every robot's pose at once and returns every robot's body velocity; the one
 :class:`~stickslip_mj.closed_loop.loop.ClosedLoop` turns them into waveforms and steps the whole
 scene in C. A robot touching an obstacle, the wall or another robot is read from its bumper's
@@ -22,10 +22,10 @@ import numpy as np
 
 from controllers import (
     CONTROLLERS,
-    MultiController,
+    Controller,
     MultiRobotWorld,
     ScenarioError,
-    multi_a_for_period,
+    a_for_period,
 )
 from stickslip_mj.closed_loop.camera import team_cameras
 from stickslip_mj.closed_loop.episodes import (
@@ -33,6 +33,7 @@ from stickslip_mj.closed_loop.episodes import (
     PHYSICS_HYSTERESIS,
     capped,
     checked_navigation,
+    drive_map,
     loop_settings,
     physics_u_max,
     sensing_with,
@@ -42,21 +43,22 @@ from stickslip_mj.closed_loop.logs import write_team_log
 from stickslip_mj.closed_loop.loop import (
     ClosedLoop,
     ControlInstant,
-    LoopResult,
     LoopSettings,
     Sensing,
     run_to_end,
 )
-from stickslip_mj.closed_loop.scenario import PhysicsMultiScenario
-from stickslip_mj.errors import UserError
+from stickslip_mj.closed_loop.loop_result import LoopResult
+from stickslip_mj.closed_loop.scenario import PhysicsScenario
+from stickslip_mj.core.errors import UserError
+from stickslip_mj.core.progress import stages
 from stickslip_mj.maps.calibration import DEFAULT_GRID, InverseMap, calibrate
+from stickslip_mj.maps.drive_map import DriveMap
 from stickslip_mj.maps.errormap import DEFAULT_AXIS_POINTS, measure_constraint
 from stickslip_mj.maps.measure import Timing
 from stickslip_mj.physics.model import BuiltModel, build_model
 from stickslip_mj.physics.params import Preset, get_preset, robot_preset
 from stickslip_mj.physics.trajectory import Trajectory
 from stickslip_mj.physics.world_scene import build_team_model
-from stickslip_mj.progress import stages
 
 
 @dataclass(frozen=True)
@@ -139,7 +141,7 @@ class TeamResult:
                     collided=self.any_collided, duration_s=float(self.t[-1]), **self.extra)
 
 
-def run_team(built: BuiltModel, controller: MultiController, imaps: Sequence[InverseMap], *,
+def run_team(built: BuiltModel, controller: Controller, imaps: Sequence[DriveMap], *,
              world: MultiRobotWorld, starts: np.ndarray, goals: np.ndarray,
              settings: LoopSettings | None = None, label: str = "team",
              sensing: Sequence[Sensing] | None = None, nthread: int = 0,
@@ -154,7 +156,7 @@ def run_team(built: BuiltModel, controller: MultiController, imaps: Sequence[Inv
     Args:
         built: the team scene (physics.world_scene.build_team_model), N robots.
         controller: the central law, (1, N, 3) poses -> (1, N, 3) body velocities.
-        imaps: each robot's inverse drive map.
+        imaps: each robot's drive map (its inverse map, or a strategy or learned map over it).
         world: the shared world (each robot's clearance in its own inflated world, and the
             robot pairs).
         starts: start poses, (N, 3).
@@ -198,13 +200,13 @@ def run_team(built: BuiltModel, controller: MultiController, imaps: Sequence[Inv
 MAP_RUNS = (6 * DEFAULT_GRID + 6, 6 * DEFAULT_AXIS_POINTS)
 
 
-def team_presets(scenario: PhysicsMultiScenario) -> list[Preset]:
+def team_presets(scenario: PhysicsScenario) -> list[Preset]:
     """Each robot's preset: its table's preset, or the as-built robot of its build seed."""
     return [get_preset(r.preset) if r.seed is None else robot_preset(r.seed)
-            for r in scenario.robots]
+            for r in scenario.robot_physics]
 
 
-def robot_maps(preset: Preset, view: BuiltModel, scenario: PhysicsMultiScenario, *,
+def robot_maps(preset: Preset, view: BuiltModel, scenario: PhysicsScenario, *,
                nthread: int = 0, progress: Callable[[float], None] | None = None
                ) -> tuple[InverseMap, np.ndarray, str]:
     """One robot's inverse map and favoured-law u_max (with where it comes from).
@@ -224,7 +226,7 @@ def robot_maps(preset: Preset, view: BuiltModel, scenario: PhysicsMultiScenario,
     return imap, u_max, f"{source} (seed {preset.seed}, calibrated here)"
 
 
-def run_team_physics(scenario: PhysicsMultiScenario, kind: str = "favoured", *,
+def run_team_physics(scenario: PhysicsScenario, kind: str = "favoured", *,
                      t_end: float | None = None, seed: int = 0, nthread: int = 0,
                      progress: Callable[[float], None] | None = None) -> TeamResult:
     """Run a ``[[robots]]`` scenario on the physics: one scene, one central law.
@@ -268,10 +270,10 @@ def run_team_physics(scenario: PhysicsMultiScenario, kind: str = "favoured", *,
     settings = loop_settings(phys, t_run)
     nav = checked_navigation(scenario)
     a = np.maximum(scenario.controller.a,
-                   multi_a_for_period(nav, u_max, settings.control_period,
+                   a_for_period(nav, u_max, settings.control_period,
                                       target=GOAL_DECAY_PER_PERIOD))
     try:
-        law = dataclasses.replace(scenario.make_multi_controller(kind, nav), u_max=u_max, a=a)
+        law = dataclasses.replace(scenario.make_controller(kind, nav), u_max=u_max, a=a)
         if law.line_search is not None:  # held for the loop's control period
             law = dataclasses.replace(law, line_search=dataclasses.replace(
                 law.line_search, dt=settings.control_period))
@@ -283,7 +285,9 @@ def run_team_physics(scenario: PhysicsMultiScenario, kind: str = "favoured", *,
     cameras = team_cameras(dataclasses.replace(scenario.camera, seed=seed), built,
                            world.worlds[0])
     sensing = [sensing_with(scenario, v, c) for v, c in zip(views, cameras, strict=True)]
-    res = run_team(built, law, imaps, world=world, starts=scenario.starts,
+    # [physics] drive means for each robot what it means for one (closed_loop.episodes).
+    maps = [drive_map(kind, scenario, v, m) for v, m in zip(views, imaps, strict=True)]
+    res = run_team(built, law, maps, world=world, starts=scenario.starts,
                    goals=scenario.goals, settings=settings, label=kind, sensing=sensing,
                    nthread=nthread, progress=parts[-1])
     robots = []

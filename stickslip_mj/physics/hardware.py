@@ -3,7 +3,7 @@
 Also the robot they make up, and the per-leg imperfections of a build and their spread. Every
 value is SI (m, kg, s, N, V, rad). The derived quantities (tube stiffness, volts to deflection,
 modal tip mass, first resonance) follow from geometry and material by closed forms documented in
-``models/miniman3/README.md``; ``tests/test_model.py`` checks that the numbers written in
+``models/miniman3/README.md``; ``tests/physics/test_model.py`` checks that the numbers written in
 ``miniman3.xml`` are these. The numerical settings, the presets and their validation are in
 :mod:`stickslip_mj.physics.params`, which re-exports every name here.
 """

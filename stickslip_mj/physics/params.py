@@ -11,7 +11,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from stickslip_mj.errors import UserError
+from stickslip_mj.core.errors import UserError
 from stickslip_mj.physics.hardware import (
     CANTILEVER_TIP_MASS_FRACTION,
     FLOAT_GLASS,
@@ -63,8 +63,8 @@ class Numerics:
     noslip_iterations: int = 0
     # PGS at tolerance 1e-6 and 50 iterations: the cheapest row of the solver study
     # (docs/solver.md) that keeps the regular steps within its 2% rule (Newton's to 5e-10) and
-    # the feet stuck at rest every step (tests/test_contact.py), at 0.84 of Newton's cost per
-    # step. Newton (tolerance 1e-10) stays selectable: --set numerics.solver=Newton.
+    # the feet stuck at rest every step (tests/physics/test_contact.py), at 0.84 of Newton's
+    # cost per step. Newton (tolerance 1e-10) stays selectable: --set numerics.solver=Newton.
     tolerance: float = 1e-6
     iterations: int = 50
     integrator: str = "implicitfast"
