@@ -4,8 +4,9 @@ One robot's function is the team's of one: :class:`NavigationFunction` (poses ``
 :class:`TeamNavigationFunction` (configurations ``(m, N, 3)``) both evaluate the one kernel,
 :func:`evaluate` on a :class:`Frame`, in logs (no power of gamma or product of betas over- or
 underflows for any k >= 1), with the precision fix of :func:`log_phi_from_parts` in one place.
-They differ only in how ``log phi`` is formed on the plateau far from the goal (``plateau``): the
-one robot keeps :data:`PLATEAU`, which the shipped runs' bits rest on, the team the exact form.
+They differ only in how ``log phi`` is formed (``plateau``): the one robot takes the exact form
+only on the plateau far from the goal (:data:`PLATEAU`, which the shipped runs' bits rest on),
+the team everywhere; the two forms agree to rounding, not bit for bit.
 The k checks are :mod:`controllers.grid_check` (one robot) and :mod:`controllers.team_check`.
 """
 
