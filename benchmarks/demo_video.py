@@ -19,10 +19,10 @@ import time
 
 import numpy as np
 
-from stickslip_mj.closed_loop.demo import DEMO_FPS, DEMO_LOOK
+from stickslip_mj.apps.demo import DEMO_FPS, DEMO_LOOK
 from stickslip_mj.physics.trajectory import Trajectory
-from stickslip_mj.viz.render import Look, Renderer, nearest_samples, replay_model
-from stickslip_mj.viz.video import video_times
+from stickslip_mj.render.renderer import Look, Renderer, nearest_samples, replay_model
+from stickslip_mj.render.video import video_times
 
 SETTINGS = {
     "full (stickslip render)": Look(),

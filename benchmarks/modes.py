@@ -20,6 +20,8 @@ import time
 
 import numpy as np
 
+from stickslip_mj.figures.modes import ring_down_figure
+from stickslip_mj.figures.plots import save_figure
 from stickslip_mj.physics.model import build_model, tangential_inverse_inertia
 from stickslip_mj.physics.params import get_preset
 from stickslip_mj.validation.modes import (
@@ -30,8 +32,6 @@ from stickslip_mj.validation.modes import (
     linearised_modes,
 )
 from stickslip_mj.validation.ringdown import ring_downs
-from stickslip_mj.viz.plots import save_figure
-from stickslip_mj.viz.plots_modes import ring_down_figure
 
 FINEST = 0.5e-6  # benchmarks/convergence.py's finest timestep
 PERIODS = 50  # ring-down length: the fit resolves 1 / T_record = 2% of f
@@ -103,7 +103,10 @@ def creep_damping() -> None:
     print("| impratio | sway x | yaw | heave | pitch | yaw predicted: k^2 / (c_f w^2) / c |")
     print("|---|---|---|---|---|---|")
     for imp in (1e9, 1e8, 1e7, 1e6):
-        preset = get_preset("nominal").with_numerics(impratio=imp)
+        # The finite differences need the solver converged below their step's effect: PGS at
+        # the default tolerance (1e-6) gives spurious modes at impratio 1e7 and 1e6, at 1e-10
+        # at 1e6; at 1e-12 none (docs/solver.md). Newton at 1e-10 gave none either.
+        preset = get_preset("nominal").with_numerics(impratio=imp, tolerance=1e-12)
         built = build_model(preset)
         cmp = compare_modes(built)
         cells = " | ".join(f"{cmp.linearised_damping[k] / cmp.closed_form_damping[k] - 1:+.2%}"

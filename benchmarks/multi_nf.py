@@ -9,7 +9,7 @@ johnyf/nfsim's decentralised makrnf (per robot, every non-empty set of the other
 each relation verification multiplying the other relations of its level).
 
 Table 2 (``--swap``): three 12 mm robots exchange places through the middle of a 60 mm disc
-(the exactly mirror-symmetric layout of tests/test_multi.py), kinematic, 60 s, under the
+(the exactly mirror-symmetric layout of tests/controllers/test_multi.py), kinematic, 60 s, under the
 favoured law (hysteresis 1 and 1.5) and the whole-space baseline, descending phi or
 -log(1 - phi), without error and with the Section IV error (floor 0.01, five seeds).
 Prints tables; asserts nothing.
@@ -27,11 +27,11 @@ import numpy as np
 
 from controllers import (
     Disc,
-    MultiFavouredController,
-    MultiNavigationFunction,
+    FavouredController,
     MultiRobotWorld,
-    MultiWholeSpaceController,
     PaperError,
+    TeamNavigationFunction,
+    WholeSpaceController,
     check_k_multi,
     simulate_multi,
 )
@@ -58,7 +58,7 @@ def cost_table(max_n: int) -> None:
         world = MultiRobotWorld(Disc((0.0, 0.0), 0.1), OBSTACLES, (0.008,) * n)
         pos = world.sample_free(rng, 1025, margin=1e-3)
         q = np.concatenate([pos, rng.uniform(-np.pi, np.pi, (1025, n, 1))], axis=2)
-        nav = MultiNavigationFunction(world, q[0], 4.0)
+        nav = TeamNavigationFunction(world, q[0], 4.0)
         one = q[1:2]
         batch = q[1:]
         t1 = per_call(lambda: nav.value_and_gradient(one), 200)  # noqa: B023
@@ -80,7 +80,7 @@ def swap_table() -> None:
     c = 0.04 * math.cos(math.radians(30))
     start = np.array([[0.0, 0.04, 0.0], [-c, -0.02, 0.0], [c, -0.02, 0.0]])
     goal = start * np.array([-1.0, -1.0, 1.0])
-    nav = MultiNavigationFunction(world, goal, 3.0)  # choose_k_multi: k = 2 fails, 3 passes
+    nav = TeamNavigationFunction(world, goal, 3.0)  # choose_k_multi: k = 2 fails, 3 passes
     u_max = np.array([0.01, 0.01, 0.5])
     print("\nswap3, 60 s, dt 0.01 s, k 3, a 1/m; arrival = all robots within 100 um")
     print("law          h    shaping error   arrival (s)          min pair gap (mm)"
@@ -89,9 +89,9 @@ def swap_table() -> None:
     for name, h in laws:
         for shaping in ("none", "log"):
             if name == "favoured":
-                ctrl = MultiFavouredController(nav, u_max, 1.0, shaping=shaping, hysteresis=h)
+                ctrl = FavouredController(nav, u_max, 1.0, shaping=shaping, hysteresis=h)
             else:
-                ctrl = MultiWholeSpaceController(nav, u_max, 1.0, shaping=shaping)
+                ctrl = WholeSpaceController(nav, u_max, 1.0, shaping=shaping)
             for label, err, seeds in (("none", None, (0,)),
                                       ("paper", PaperError(u_max, floor=0.01), range(5))):
                 arrive, gaps, switch, final = [], [], [], []

@@ -1,5 +1,6 @@
 """Navigation functions and favoured-direction controllers (no MuJoCo here)."""
 
+from controllers.central import FavouredController, WholeSpaceController
 from controllers.directions import (
     HalfDirections,
     axes,
@@ -8,6 +9,7 @@ from controllers.directions import (
     spanning_constant,
 )
 from controllers.errors import ScenarioError
+from controllers.grid_check import KCheck, check_k, choose_k
 from controllers.kinematic import (
     REACH_DISTANCE,
     BatchResult,
@@ -21,45 +23,33 @@ from controllers.laws import (
     Command,
     Controller,
     DirectionTable,
-    FavouredController,
     Saturation,
-    Shaping,
-    WholeSpaceController,
     a_for_period,
-    body_gradient,
     direction_table,
     favoured_law,
     half_direction_law,
     rotation,
     whole_space_law,
 )
-from controllers.multi import MultiKCheck, MultiNavigationFunction, check_k_multi, choose_k_multi
-from controllers.multi_kinematic import MultiKinematicResult, RobotTrack, simulate_multi
-from controllers.multi_laws import (
-    MultiController,
-    MultiFavouredController,
-    MultiWholeSpaceController,
-    multi_a_for_period,
-)
-from controllers.multi_world import MultiRobotWorld, robot_pairs
 from controllers.navcheck import AUTO, K_LADDER, NavigationCheck
-from controllers.navigation import KCheck, NavigationFunction, check_k, choose_k
+from controllers.navigation import NavigationFunction, TeamNavigationFunction
 from controllers.scenario import (
     CONTROLLERS,
     ControllerSettings,
     ErrorSettings,
-    MultiScenario,
     NavigationSettings,
+    Robot,
     Scenario,
     SimulationSettings,
-    is_multi,
-    load_multi_scenario,
     load_scenario,
-    multi_scenario_from_dict,
     read_toml,
     scenario_from_dict,
 )
 from controllers.se2 import se2_step, wrap_angle
+from controllers.shaping import Shaping, body_gradient
+from controllers.team_check import MultiKCheck, check_k_multi, choose_k_multi
+from controllers.team_kinematic import MultiKinematicResult, RobotTrack, simulate_multi
+from controllers.team_world import MultiRobotWorld, robot_pairs
 from controllers.transformation import TransformationNavigation
 from controllers.velocity_error import (
     ErrorFunction,
@@ -91,15 +81,12 @@ __all__ = [
     "HalfDirections",
     "KCheck",
     "KinematicResult",
-    "MultiController",
-    "MultiFavouredController",
     "MultiKCheck",
     "MultiKinematicResult",
-    "MultiNavigationFunction",
+    "TeamNavigationFunction",
     "TransformationNavigation",
     "MultiRobotWorld",
-    "MultiScenario",
-    "MultiWholeSpaceController",
+    "WholeSpaceController",
     "NavigationFunction",
     "NavigationCheck",
     "AUTO",
@@ -108,6 +95,7 @@ __all__ = [
     "NavigationSettings",
     "NoError",
     "PaperError",
+    "Robot",
     "Scenario",
     "ScenarioError",
     "Saturation",
@@ -116,7 +104,6 @@ __all__ = [
     "RobotTrack",
     "SphereWorld",
     "Spread",
-    "WholeSpaceController",
     "a_for_period",
     "as_error_model",
     "axes",
@@ -130,12 +117,8 @@ __all__ = [
     "favoured_law",
     "half_direction_law",
     "half_directions",
-    "is_multi",
-    "load_multi_scenario",
     "load_scenario",
     "mixing",
-    "multi_a_for_period",
-    "multi_scenario_from_dict",
     "random_world",
     "read_toml",
     "rotation",

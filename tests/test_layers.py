@@ -20,15 +20,13 @@ PACKAGE = ROOT / "stickslip_mj"
 
 # Layer of each top-level module or sub-package of stickslip_mj, lowest first.
 LAYERS = {
-    "errors": 0, "engine": 0, "resources": 0, "files": 0, "fields": 0, "header_fields": 0,
-    "outputs": 0,
-    "progress": 0, "sweep": 0,
+    "core": 0,
     "physics": 1,
     "maps": 2, "validation": 2,
-    "viz": 3,
+    "render": 3, "figures": 3,
     "closed_loop": 4,
-    "study": 5, "env": 5, "env_surrogate": 5,
-    "commands": 6, "cli": 6, "__init__": 6,
+    "apps": 5,
+    "cli": 6, "__init__": 6,
 }
 
 
@@ -91,10 +89,9 @@ def test_controllers_alone_load_every_shipped_scenario(tmp_path):
         "        if name.split('.')[0] in ('mujoco', 'stickslip_mj'):\n"
         "            raise ImportError(f'{name} is blocked')\n"
         "sys.meta_path.insert(0, Block())\n"
-        "from controllers.scenario import is_multi, load_multi_scenario, load_scenario, read_toml\n"
+        "from controllers.scenario import load_scenario\n"
         "for f in sorted(pathlib.Path(sys.argv[1]).glob('*.toml')):\n"
-        "    multi = is_multi(read_toml(f))\n"
-        "    s = (load_multi_scenario if multi else load_scenario)(f)\n"
+        "    s = load_scenario(f)\n"
         "    print(f.name, type(s).__name__)\n"
         "assert 'mujoco' not in sys.modules and 'stickslip_mj' not in sys.modules\n")
     out = subprocess.run([sys.executable, str(script), str(ROOT / "scenarios")], cwd=ROOT,

@@ -39,26 +39,23 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from stickslip_mj.errors import UserError
-from stickslip_mj.fields import (
+from stickslip_mj.core.errors import UserError
+from stickslip_mj.core.files import remake, shipped, write_npz
+from stickslip_mj.core.schema import (
     FREQUENCY_MAX,
     ISO_DATE,
-    SPEED_MAX,
-    SPIN_MAX,
     TIME_MAX,
-    TIMESTEP_MAX,
     Array,
     Num,
     Schema,
     Section,
     Text,
+    velocities,
 )
-from stickslip_mj.files import remake, shipped, write_npz
 from stickslip_mj.maps.measure import Measured, Timing, measure
-from stickslip_mj.maps.provenance import check_provenance, made_on
+from stickslip_mj.maps.provenance import NUMERICS, check_provenance, made_on
 from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, validate_stepping
 from stickslip_mj.physics.model import BuiltModel
-from stickslip_mj.physics.params import INTEGRATORS, SOLVERS
 
 FORMAT = "stickslip_mj.inverse_map"
 VERSION = 1
@@ -266,7 +263,7 @@ class InverseMap:
     def saturate(self, u: np.ndarray) -> np.ndarray:
         """The request with each component clipped to ``u_limits`` (as ``commands`` saturates).
 
-        The environment's surrogate tier (stickslip_mj.env_surrogate) moves by the saturated u
+        The environment's surrogate tier (stickslip_mj.apps.env_surrogate) moves by the saturated u
         as the physics is driven with it.
         """
         return np.clip(u, -self._u_limits, self._u_limits)
@@ -366,24 +363,9 @@ class InverseMap:
         return cls.load(shipped("map", built.preset.name), built)
 
 
-# The numerical settings as a map records them (physics.params.Numerics; the ranges of
-# physics.params.validate_preset).
-NUMERICS = Section("numerics", (
-    Num("timestep", 0, TIMESTEP_MAX, "s", lo_open=True),
-    Num("contact_impedance", 0, 1, lo_open=True, hi_open=True),
-    Num("impratio", 0, None, lo_open=True),
-    Num("noslip_iterations", 0, None, integer=True),
-    Num("tolerance", 0, None),
-    Num("iterations", 1, None, integer=True),
-    Text("integrator", choices=INTEGRATORS),
-    # Maps made before the solver was recorded lack it (params.NUMERICS_BEFORE_RECORDED).
-    Text("solver", choices=SOLVERS, required=False),
-))
 # The measurement timing (maps.measure.Timing) as a map records it.
 TIMING = Section("timing", (Num("soft_start", 0, TIME_MAX, "s"), Num("settle", 0, TIME_MAX, "s"),
                             Num("window", 0, TIME_MAX, "s", lo_open=True)))
-_VELOCITY = (SPEED_MAX, SPEED_MAX, SPIN_MAX)
-_UNITS = ("m/s", "m/s", "rad/s")
 # calibrate's frequencies are np.linspace(f_low, f_high, n): remade the same way they agree to
 # rounding, so 1e-12 relative refuses an edited or rescaled table, not another numpy's last bit.
 _GRID_RTOL = 1e-12
@@ -444,11 +426,9 @@ def schema(built: BuiltModel) -> Schema:
         arrays=(
             Array("frequency", ("n",), 0, FREQUENCY_MAX, "Hz", increasing=True,
                   dtype="float64"),
-            Array("velocity", (6, "n", 3), tuple(-v for v in _VELOCITY), _VELOCITY, _UNITS,
-                  dtype="float64"),
-            Array("repeat", (6, "n", 3), 0, _VELOCITY, _UNITS, dtype="float64"),
-            Array("scan_velocity", (6, 3), tuple(-v for v in _VELOCITY), _VELOCITY, _UNITS,
-                  dtype="float64"),
+            velocities("velocity", (6, "n", 3), dtype="float64"),
+            velocities("repeat", (6, "n", 3), signed=False, dtype="float64"),
+            velocities("scan_velocity", (6, 3), dtype="float64"),
         ),
         checks=(band,),
     )
@@ -457,8 +437,8 @@ def schema(built: BuiltModel) -> Schema:
 def regenerate(presets: Sequence[str] = ("nominal", "as-built"), *, grid: int = DEFAULT_GRID,
                nthread: int = 0) -> list[pathlib.Path]:
     """Recalibrate and rewrite the shipped maps (after a model change)."""
+    from stickslip_mj.core.progress import Progress
     from stickslip_mj.physics.model import build_model
-    from stickslip_mj.progress import Progress
 
     out = []
     for name in presets:
