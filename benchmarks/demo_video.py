@@ -21,7 +21,8 @@ import numpy as np
 
 from stickslip_mj.apps.demo import DEMO_FPS, DEMO_LOOK
 from stickslip_mj.physics.trajectory import Trajectory
-from stickslip_mj.render.renderer import Look, Renderer, nearest_samples, replay_model
+from stickslip_mj.render.renderer import Look, Renderer
+from stickslip_mj.render.replay import nearest_samples, replay_model
 from stickslip_mj.render.video import video_times
 
 SETTINGS = {

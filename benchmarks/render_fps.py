@@ -15,7 +15,8 @@ import mujoco
 from stickslip_mj.physics.drive import Axis, AxisCommand
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.sim import run_open_loop
-from stickslip_mj.render.renderer import Renderer, set_state
+from stickslip_mj.render.renderer import Renderer
+from stickslip_mj.render.replay import set_state
 
 SIZES, FRAMES = ((640, 480), (64, 48)), 200
 

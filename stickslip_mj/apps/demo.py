@@ -147,7 +147,8 @@ def save_physics(folder: pathlib.Path, scenario: PhysicsScenario, phys: list[Loo
 def sheet_demo(folder: pathlib.Path, result: LoopResult, *,
                report: pathlib.Path | None = None) -> str:
     """The snapshot sheet (like the paper's Fig. 10) of one physics run; returns its path."""
-    from stickslip_mj.render.renderer import replay_model, snapshot_sheet, snapshots
+    from stickslip_mj.render.renderer import snapshot_sheet, snapshots
+    from stickslip_mj.render.replay import replay_model
 
     report = folder if report is None else report
     built, _ = replay_model(result.trajectory)
@@ -170,7 +171,8 @@ def video_part(run: pathlib.Path, path: pathlib.Path, part: int, parts: int, *,
         The file written, its frames, the playback speed and the part's wall and CPU time.
     """
     from stickslip_mj.physics.trajectory import Trajectory
-    from stickslip_mj.render.renderer import Renderer, nearest_samples
+    from stickslip_mj.render.renderer import Renderer
+    from stickslip_mj.render.replay import nearest_samples
     from stickslip_mj.render.video import video_times, write_video
 
     timings: dict = {}

@@ -16,7 +16,8 @@ MAX_PANELS = 16
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``render`` parser and set ``func=run``."""
-    from stickslip_mj.render.renderer import CAMERAS, MAX_SIZE
+    from stickslip_mj.render.framing import CAMERAS
+    from stickslip_mj.render.renderer import MAX_SIZE
 
     p = subparsers.add_parser(
         "render",
@@ -50,15 +51,14 @@ def run(args: argparse.Namespace) -> int:
 
     from stickslip_mj.figures.plots import save_figure
     from stickslip_mj.physics.trajectory import Trajectory
+    from stickslip_mj.render.framing import CAMERAS
     from stickslip_mj.render.renderer import (
-        CAMERAS,
         MAX_SIZE,
         Renderer,
-        nearest_samples,
-        replay_model,
         snapshot_sheet,
         snapshots,
     )
+    from stickslip_mj.render.replay import nearest_samples, replay_model
     from stickslip_mj.render.video import (
         FRAME_COST_S,
         MAX_FPS,

@@ -18,7 +18,9 @@ from stickslip_mj.closed_loop.scenario import CAMERA_KINDS, CameraSettings
 from stickslip_mj.core.errors import UserError
 from stickslip_mj.physics.model import BuiltModel
 from stickslip_mj.physics.trajectory import yaw_from_quat
-from stickslip_mj.render.renderer import LED_SITES, CameraView, Renderer, check_size
+from stickslip_mj.render.framing import CameraView
+from stickslip_mj.render.renderer import Renderer, check_size
+from stickslip_mj.render.replay import LED_SITES
 
 # Measured statistics of the rendered camera at its defaults (640 x 480 px, 16 grey levels of
 # noise, the 75 mm field of paper_experiment.toml, 400 poses); see docs/experiment.md for how.

@@ -173,7 +173,7 @@ META = Section("meta", (
     Num("direction", integer=True, choices=(-1, 1), required=False),
     Num("frequency", 0, FREQUENCY_MAX, "Hz", required=False),
     Num("amplitude", 0, VOLTAGE_MAX, "V", required=False),
-    # the world the renderer draws (render.renderer.World.from_meta)
+    # the world the renderer draws (render.framing.World.from_meta)
     Section("world", (Section("workspace", (_POINT, _RADIUS), required=False, nullable=True),
                       Records("obstacles", (_POINT, _RADIUS), required=False),
                       Num("robot_radius", 0, POSITION_MAX, "m", lo_open=True, required=False)),

@@ -18,11 +18,7 @@ import numpy as np
 from stickslip_mj.core.errors import UserError
 from stickslip_mj.physics.model import BuiltModel
 from stickslip_mj.physics.trajectory import Trajectory
-
-# The framing and the replay live in their own modules; their names are read from here too.
-from stickslip_mj.render.framing import (  # noqa: F401 - re-exported
-    CAMERAS,
-    MIN_SPAN,
+from stickslip_mj.render.framing import (
     ROBOT_RADIUS,
     CameraView,
     Projection,
@@ -33,16 +29,11 @@ from stickslip_mj.render.framing import (  # noqa: F401 - re-exported
     scale_bar_length,
 )
 from stickslip_mj.render.polyline import MAX_SEGMENTS, arc_indices, chord_indices, ring_chords
-from stickslip_mj.render.replay import (  # noqa: F401 - re-exported
-    LED_SITES,
-    TEAM_KEYS,
-    check_team,
-    led_positions,
+from stickslip_mj.render.replay import (
     nearest_samples,
     replay_model,
     sample_qpos,
     set_qpos,
-    set_state,
 )
 
 MAX_SIZE = 4096  # largest accepted image side, px (the offscreen buffer grows to fit up to this)

@@ -572,7 +572,7 @@ def test_team_member_files(data, tmp_path_factory):
     from stickslip_mj.core.errors import UserError
     from stickslip_mj.core.files import write_npz
     from stickslip_mj.physics.trajectory import Trajectory
-    from stickslip_mj.render.renderer import check_team
+    from stickslip_mj.render.replay import check_team
 
     draw = data.draw
     folder = tmp_path_factory.mktemp("team")

@@ -250,7 +250,7 @@ def test_make_camera_kinds(as_built, scenario):
 
 
 def test_workspace_view_inscribes_the_workspace(as_built, scenario):
-    from stickslip_mj.render.renderer import camera_projection
+    from stickslip_mj.render.framing import camera_projection
 
     ws = scenario.world.workspace
     view = C.workspace_view(ws.center, ws.radius, width=640, height=480)

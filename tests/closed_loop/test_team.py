@@ -16,7 +16,7 @@ from stickslip_mj.physics.model import CHANNELS
 from stickslip_mj.physics.sim import Runner
 from stickslip_mj.physics.trajectory import Trajectory
 from stickslip_mj.physics.world_scene import build_navigation_model, build_team_model
-from stickslip_mj.render.renderer import check_team
+from stickslip_mj.render.replay import check_team
 
 WORLD = SphereWorld(Disc((0.0, 0.0), 0.06), (), 0.012)
 STARTS = np.array([[-0.02, 0.0, 0.3], [0.02, 0.01, -1.0]])

@@ -15,8 +15,10 @@ from stickslip_mj.physics.drive import Axis, AxisCommand
 from stickslip_mj.physics.model import build_model
 from stickslip_mj.physics.sim import run_open_loop
 from stickslip_mj.physics.trajectory import Trajectory, quat_from_yaw
+from stickslip_mj.render import framing as F
 from stickslip_mj.render import polyline as PL
 from stickslip_mj.render import renderer as R
+from stickslip_mj.render import replay as RP
 from stickslip_mj.render import video as V
 
 W, H = 640, 480
@@ -74,7 +76,7 @@ def test_leds_where_projection_says(egl, built, sim_traj, arc_traj, which):
     with R.Renderer(traj, width=W, height=H, built=built) as r:
         for i in (0, len(traj) // 2, len(traj) - 1):
             img = r.render(i, trail=False)
-            predicted = r.projection.project(R.led_positions(built, traj, i))
+            predicted = r.projection.project(RP.led_positions(built, traj, i))
             blobs = red_blobs(img)
             assert len(blobs) == 4, f"sample {i}: found {len(blobs)} red blobs"
             # Each LED is a ~0.6 mm disc (7-9 px here); its blob centroid is the projection of
@@ -130,12 +132,12 @@ def test_scale_bar_length_in_pixels(egl, built, sim_traj):
 def test_world_is_drawn(egl, built, arc_traj, look):
     bare = dataclasses.replace(arc_traj, meta={k: v for k, v in arc_traj.meta.items()
                                                if k != "world"})
-    view = R.frame_camera(arc_traj, world=R.World.from_meta(arc_traj.meta), width=W, height=H)
+    view = F.frame_camera(arc_traj, world=F.World.from_meta(arc_traj.meta), width=W, height=H)
     with_world = R.render_frames(arc_traj, times=[0.0], view=view, built=built, trail=False,
                                  look=look)[0]
     without = R.render_frames(bare, times=[0.0], view=view, built=built, trail=False,
                               look=look)[0]
-    proj = R.camera_projection(built.model, view, width=W, height=H)
+    proj = F.camera_projection(built.model, view, width=W, height=H)
     c, rr = np.round(proj.project([-0.02, -0.02, 0.001])).astype(int)
     assert np.abs(with_world[rr, c].astype(int) - without[rr, c]).sum() > 30  # the obstacle
     c, rr = np.round(proj.project([0.0, -0.06, 0.0])).astype(int)  # on the boundary ring
