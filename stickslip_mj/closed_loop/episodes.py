@@ -30,8 +30,9 @@ from stickslip_mj.maps.constraint import Constraint
 from stickslip_mj.maps.drive_map import DriveMap
 from stickslip_mj.maps.errormap_result import shipped_constraint
 from stickslip_mj.maps.whole_space import shipped_favoured_set
+from stickslip_mj.physics.hardware import GRAVITY
 from stickslip_mj.physics.model import BuiltModel
-from stickslip_mj.physics.params import GRAVITY, Preset
+from stickslip_mj.physics.params import Preset
 from stickslip_mj.physics.world_scene import build_navigation_model
 
 # The favoured law keeps its axis until another is this much better (controllers.laws): on the

@@ -47,7 +47,7 @@ from scipy.interpolate import PchipInterpolator
 from stickslip_mj.core.errors import UserError
 from stickslip_mj.maps.calibration import HalfMap, InverseMap
 from stickslip_mj.physics.drive import AXIS_ORDER, Axis, AxisCommand, Mode, axis_weights
-from stickslip_mj.physics.params import Robot
+from stickslip_mj.physics.hardware import Robot
 
 
 class DriveStrategy(enum.Enum):

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stickslip_mj.core.errors import UserError
-from stickslip_mj.physics.params import Amplifier, Robot
+from stickslip_mj.physics.hardware import Amplifier, Robot
 
 
 class Axis(enum.Enum):

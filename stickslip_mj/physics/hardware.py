@@ -5,7 +5,7 @@ value is SI (m, kg, s, N, V, rad). The derived quantities (tube stiffness, volts
 modal tip mass, first resonance) follow from geometry and material by closed forms documented in
 ``models/miniman3/README.md``; ``tests/physics/test_model.py`` checks that the numbers written in
 ``miniman3.xml`` are these. The numerical settings, the presets and their validation are in
-:mod:`stickslip_mj.physics.params`, which re-exports every name here.
+:mod:`stickslip_mj.physics.params`.
 """
 
 from __future__ import annotations

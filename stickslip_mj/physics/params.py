@@ -1,8 +1,8 @@
 """Numerical settings, named presets of the robot, and their validation and ``--set`` overrides.
 
 A :class:`Preset` is a robot build (:mod:`stickslip_mj.physics.hardware`: tube, materials,
-contact, amplifier, imperfections; every name of that module is re-exported here) with the
-MuJoCo settings (:class:`Numerics`) it is simulated with. Every value is SI (m, kg, s, N, V, rad).
+contact, amplifier, imperfections) with the MuJoCo settings (:class:`Numerics`) it is simulated
+with. Every value is SI (m, kg, s, N, V, rad).
 """
 
 from __future__ import annotations
@@ -12,27 +12,7 @@ import math
 from dataclasses import dataclass, field
 
 from stickslip_mj.core.errors import UserError
-from stickslip_mj.physics.hardware import (
-    CANTILEVER_TIP_MASS_FRACTION,
-    FLOAT_GLASS,
-    GRAVITY,
-    RUBY,
-    Amplifier,
-    Contact,
-    Imperfections,
-    ImperfectionSpread,
-    Material,
-    PiezoTube,
-    Robot,
-)
-
-# The robot's parameters stay importable from here, beside the presets built of them.
-__all__ = [
-    "CANTILEVER_TIP_MASS_FRACTION", "DEFAULT_PRESET", "FLOAT_GLASS", "GRAVITY", "INTEGRATORS",
-    "NUMERICS_BEFORE_RECORDED", "PRESET_NAMES", "RUBY", "SOLVERS", "AS_BUILT_SEED", "Amplifier",
-    "Contact", "ImperfectionSpread", "Imperfections", "Material", "Numerics", "PiezoTube",
-    "Preset", "Robot", "get_preset", "override", "robot_preset", "validate_preset",
-]
+from stickslip_mj.physics.hardware import Amplifier, Imperfections, Robot
 
 
 @dataclass(frozen=True)

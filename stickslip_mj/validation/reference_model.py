@@ -17,7 +17,8 @@ from scipy.integrate import solve_ivp
 
 from stickslip_mj.core.errors import SimulationError, UserError
 from stickslip_mj.physics.drive import flyback_time
-from stickslip_mj.physics.params import GRAVITY, Amplifier, Imperfections, Preset
+from stickslip_mj.physics.hardware import GRAVITY, Amplifier, Imperfections
+from stickslip_mj.physics.params import Preset
 
 RTOL = 1e-10  # solve_ivp relative tolerance
 STUCK = 0  # mode value; +1 / -1: sliding with that sign of the foot velocity

@@ -18,7 +18,7 @@ from stickslip_mj.physics.drive import (
     flyback_time,
     validate_stepping,
 )
-from stickslip_mj.physics.params import Amplifier, Robot
+from stickslip_mj.physics.hardware import Amplifier, Robot
 
 DT = 1e-6
 # The waveform shapes are checked with an ideal converter; the DAC step is tested on its own.

@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 from stickslip_mj.core.errors import UserError
+from stickslip_mj.physics.hardware import Imperfections, ImperfectionSpread
 from stickslip_mj.physics.model import CHANNELS, MODEL_DIR, ROBOT_XML, SCENE_XML, build_model
-from stickslip_mj.physics.params import Imperfections, ImperfectionSpread, get_preset
+from stickslip_mj.physics.params import get_preset
 
 OBJECTS = {
     "body": (mujoco.mjtObj.mjOBJ_BODY, "nbody"),

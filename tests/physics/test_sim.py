@@ -61,7 +61,8 @@ def test_batched_simulations_equal_single_ones(nominal, as_built):
 
 
 def test_same_seed_gives_bit_identical_trajectories():
-    from stickslip_mj.physics.params import Imperfections, get_preset
+    from stickslip_mj.physics.hardware import Imperfections
+    from stickslip_mj.physics.params import get_preset
     p = get_preset("nominal")
     a = build_model(p.replace(name="s", imperfections=Imperfections.draw(11), seed=11))
     b = build_model(p.replace(name="s", imperfections=Imperfections.draw(11), seed=11))

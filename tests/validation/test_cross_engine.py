@@ -13,8 +13,9 @@ pytest.importorskip("pydrake", reason="Drake is the optional [validate] extra: "
 
 from stickslip_mj.maps.measure import Timing  # noqa: E402
 from stickslip_mj.physics.drive import Axis  # noqa: E402
+from stickslip_mj.physics.hardware import GRAVITY
 from stickslip_mj.physics.model import FOOT_GEOMS, build_model  # noqa: E402
-from stickslip_mj.physics.params import GRAVITY, get_preset  # noqa: E402
+from stickslip_mj.physics.params import get_preset
 from stickslip_mj.validation import cross_engine as ce  # noqa: E402
 from stickslip_mj.validation import drake_model as dm  # noqa: E402
 from stickslip_mj.validation import reference  # noqa: E402
