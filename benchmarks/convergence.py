@@ -18,8 +18,7 @@ all four drives, and their cost as a ratio to the default's from short measureme
 setting taken in turn (interleaved, CPU time, median over ROUNDS), which is the cost to compare; the
 default repeated as a row of its own (PGS, tolerance 1e-6) shows that ratio's noise. The
 per-step contact behaviour (feet at rest stick every step, tests/physics/test_contact.py) is a
-separate
-requirement for adopting a setting: `--contact` prints it for the solver rows.
+separate requirement for adopting a setting: `--contact` prints it for the solver rows.
 
     python benchmarks/convergence.py [--quick] [--contact] [--cost-only]
 """

@@ -7,9 +7,9 @@
    the reference's exact one (feet held for good,
    stickslip_mj.validation.reference.zero_step_amplitude)
    and the quasi-static closed form mu M g / (6 k g_v) (== laws.flyback_threshold);
-4. the MuJoCo step's timestep convergence at the three drives of tests/validation/test_reference.py
-(the
-   margin of that test's tolerance): the same drives at half the timestep.
+4. the MuJoCo step's timestep convergence at the three drives of
+   tests/validation/test_reference.py (the margin of that test's tolerance): the same drives at
+   half the timestep.
 
 Prints tables and writes a figure of both step-against-frequency curves (``--out``).
 

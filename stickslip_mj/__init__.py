@@ -3,8 +3,7 @@
 The package is grouped by stage: :mod:`stickslip_mj.physics` (parameters, MJCF through MjSpec,
 sawtooth waveforms, C-speed rollouts), :mod:`stickslip_mj.maps` (steady-motion measurements,
 inverse maps, error maps), :mod:`stickslip_mj.render` (EGL rendering), :mod:`stickslip_mj.figures`
-and
-:mod:`stickslip_mj.closed_loop` (camera, estimator, closed loop). The controllers are in the
+and :mod:`stickslip_mj.closed_loop` (camera, estimator, closed loop). The controllers are in the
 separate package ``controllers``, which imports no MuJoCo.
 
 

@@ -3,8 +3,7 @@
 The MuJoCo release is part of the physics: 4.0.1 and 4.1.0 step the same robot 1-2% apart and
 answer one of the Fig. 2 claims with opposite signs (docs/engine.md, benchmarks/engine_drift.py).
 So every data file records :func:`versions` (:func:`stickslip_mj.core.files.write_npz` stamps it),
-and
-a map made on another MuJoCo version is used with one line of warning
+and a map made on another MuJoCo version is used with one line of warning
 (:class:`~stickslip_mj.core.errors.EngineMismatchWarning`) that names the command to regenerate it.
 numpy and scipy are recorded (the fits and the reference use them) but not checked: no result
 measured here moved with them.

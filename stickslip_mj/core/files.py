@@ -94,9 +94,8 @@ def write_npz(path: str | os.PathLike, format: str, version: int, header: Mappin
 
     The header is stored as ``{"format": format, "version": version, **header}`` in the entry
     ``header``, with ``engine`` (:func:`stickslip_mj.core.engine.versions`, the MuJoCo, numpy and
-    scipy
-    versions) added unless ``header`` carries one (a file rewritten from what was read keeps the
-    engine it was made on); nothing is pickled.
+    scipy versions) added unless ``header`` carries one (a file rewritten from what was read keeps
+    the engine it was made on); nothing is pickled.
 
     Args:
         path: the ``.npz`` file to write.

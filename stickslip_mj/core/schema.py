@@ -164,8 +164,8 @@ class Array:
 Check = Callable[[dict, dict[str, np.ndarray]], "str | None"]
 
 # The engine a file was made on (stickslip_mj.core.engine.versions), which write_npz stamps into
-# every
-# header and the maps keep in their provenance; files written before 0.2.1 have none (they load,
+# every header and the maps keep in their provenance; files written before 0.2.1 have none (they
+# load,
 # a map with a one-line warning: stickslip_mj.core.engine).
 _VERSION = dict(pattern=r"[0-9][0-9A-Za-z.+!_-]*", describe="a version number")
 ENGINE = Section(engine.FIELD, tuple(Text(k, **_VERSION) for k in ("mujoco", "numpy", "scipy")),

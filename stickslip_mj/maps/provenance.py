@@ -78,8 +78,7 @@ def check_provenance(provenance: Mapping[str, Any], built: BuiltModel, *, what: 
     they did carry none; they were measured on their preset's defaults). A map made on another
     MuJoCo version (or recording none) is accepted with one
     :class:`~stickslip_mj.core.errors.EngineMismatchWarning` naming ``fix``: the step differs by
-    1-2%
-    between releases, inside what the loop corrects, but its numbers are not this engine's.
+    1-2% between releases, inside what the loop corrects, but its numbers are not this engine's.
 
     Args:
         provenance: the map's recorded provenance (:func:`made_on`: ``preset``, ``seed``,

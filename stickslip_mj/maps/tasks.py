@@ -7,8 +7,7 @@ worker), :func:`run_measure_task` builds the model once per process (:func:`cach
 measures the drives with :func:`stickslip_mj.maps.measure.measure`. :func:`swept_measure` gives a
 drop-in for ``measure`` that splits the drives into tasks of :data:`RUNS_PER_TASK` and runs them
 through a :class:`stickslip_mj.core.sweep.Sweeper`: every run is independent, so the result is the
-same
-bits as one ``measure`` call (tests/core/test_sweep.py checks it).
+same bits as one ``measure`` call (tests/core/test_sweep.py checks it).
 """
 
 from __future__ import annotations

@@ -3,8 +3,7 @@
 The contact stiffness and damping come from Hertz's and Mindlin's contact of the ruby ball on
 float glass (``stickslip_mj.physics.params.Contact``). These tests recompute the closed forms
 here from the raw material constants, rest the robot on the plate, and read the static penetration,
-the
-vertical mode and the creep of stuck feet off the simulation.
+the vertical mode and the creep of stuck feet off the simulation.
 """
 
 from __future__ import annotations

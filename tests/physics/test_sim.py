@@ -96,8 +96,7 @@ def test_trajectory_round_trip_and_corrupt_files(nominal, tmp_path, refuses_brok
     assert tr.contact_force.shape == (len(tr), 3, 3)
     # The three normal forces carry the weight (the first sample is the settled state), to
     # O(d) = 1e-3 as with frictionless feet (tests/physics/test_contact.py): the friction rows
-    # carry no
-    # load at rest. (Model 0.2.0's chattering rows reported 1.0% less.) Tolerance 2 d.
+    # carry no load at rest. (Model 0.2.0's chattering rows reported 1.0% less.) Tolerance 2 d.
     np.testing.assert_allclose(tr.contact_force[0, :, 0].sum(),
                                nominal.preset.robot.total_mass * 9.81,
                                rtol=2 * nominal.preset.numerics.contact_impedance)
