@@ -3,9 +3,9 @@
 With ``resume=DIR`` (:meth:`stickslip_mj.core.sweep.Sweeper.run`) each finished task's result is
 kept in DIR as one atomically written ``.npz`` (:class:`ResumeStore`), checked, when written and
 when read back, by the schema its result type gives for its task (:class:`Resumable`,
-:class:`Stored`, :class:`stickslip_mj.core.schema.Schema`); a sweep interrupted and run again
-with the same DIR computes only the tasks that are missing, and a kept file that is damaged,
-edited or misplaced is refused by name. DIR records a :func:`fingerprint` of the task function and every spec
+:class:`Stored`, :class:`stickslip_mj.core.schema.Schema`); a sweep interrupted and run again with
+the same DIR computes only the tasks that are missing, and a kept file that is damaged, edited or
+misplaced is refused by name. DIR records a :func:`fingerprint` of the task function and every spec
 (:func:`canonical`), and a sweep with other settings refuses it.
 """
 
